@@ -1,0 +1,93 @@
+#include "client/gl/forward_renderer.h"
+
+#include <glm/gtc/type_ptr.hpp>
+
+#include "client/gl/shader.h"
+#include "shaders_embedded.h"  // generated from client/shaders/ at build time
+
+namespace lw::gl {
+namespace {
+
+struct Vertex {
+    glm::vec3 position;
+    glm::vec3 normal;
+    glm::vec3 albedo;  // the material baked per vertex: one draw for the whole scene
+};
+static_assert(sizeof(Vertex) == 36, "tightly packed vertex layout the attribute pointers assume");
+
+}  // namespace
+
+std::unique_ptr<ForwardRenderer> ForwardRenderer::create(const Scene& scene, std::string& error) {
+    std::unique_ptr<ForwardRenderer> r(new ForwardRenderer());
+    r->program_ = compileProgram(kShader_forward_vert, kShader_forward_frag, "forward", error);
+    if (!r->program_) return nullptr;
+    const GLuint p = r->program_.handle();
+    r->u_.clipFromWorld = glGetUniformLocation(p, "uClipFromWorld");
+    r->u_.lights = glGetUniformLocation(p, "uLights");
+    r->u_.lightCount = glGetUniformLocation(p, "uLightCount");
+    r->u_.cameraPosition = glGetUniformLocation(p, "uCameraPosition");
+    r->u_.ambient = glGetUniformLocation(p, "uAmbient");
+    r->u_.exposure = glGetUniformLocation(p, "uExposure");
+    r->u_.displayOutput = glGetUniformLocation(p, "uDisplayOutput");
+
+    std::vector<Vertex> vertices;
+    std::vector<uint32_t> indices;
+    for (const auto& mesh : scene.meshes) {
+        const uint32_t base = static_cast<uint32_t>(vertices.size());
+        const glm::vec3 albedo = scene.materials[mesh.material].albedo;
+        for (size_t i = 0; i < mesh.positions.size(); ++i) vertices.push_back({mesh.positions[i], mesh.normals[i], albedo});
+        for (uint32_t idx : mesh.indices) indices.push_back(base + idx);
+    }
+    r->vao_ = VertexArray::create();
+    r->vertices_ = Buffer::create();
+    r->indices_ = Buffer::create();
+    glBindVertexArray(r->vao_.handle());
+    glBindBuffer(GL_ARRAY_BUFFER, r->vertices_.handle());
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(Vertex)), vertices.data(), GL_STATIC_DRAW);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, r->indices_.handle());
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * sizeof(uint32_t)), indices.data(), GL_STATIC_DRAW);
+    for (GLuint a = 0; a < 3; ++a) {
+        glEnableVertexAttribArray(a);
+        glVertexAttribPointer(a, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<const void*>(a * sizeof(glm::vec3)));
+    }
+    glBindVertexArray(0);
+    r->indexCount_ = static_cast<GLsizei>(indices.size());
+    r->geometryBytes_ = vertices.size() * sizeof(Vertex) + indices.size() * sizeof(uint32_t);
+    // Scene-relative clamps of the 1/d^2 singularity: VPLs at 1 % of the scene's size (their bias is
+    // what the reference comparison measures), primary lights at 1e-4 (effectively exact).
+    r->primaryMinDistance_ = 1e-4f * scene.bounds.diagonal();
+    r->vplMinDistance_ = 0.01f * scene.bounds.diagonal();
+    r->lights_.upload({}, r->primaryMinDistance_, r->vplMinDistance_);
+    return r;
+}
+
+void ForwardRenderer::setLights(const std::vector<Light>& lights) { lights_.upload(lights, primaryMinDistance_, vplMinDistance_); }
+
+size_t ForwardRenderer::gpuBytes() const { return geometryBytes_ + lights_.gpuBytes(); }
+
+void ForwardRenderer::render(const FrameParams& params, int width, int height) {
+    glViewport(0, 0, width, height);
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glDisable(GL_CULL_FACE);  // surfaces are two-sided, as in the light transport
+    glClearColor(0.0f, 0.0f, 0.0f, 1.0f);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+
+    const glm::mat4 clipFromWorld = params.camera.clipFromView(static_cast<float>(width) / static_cast<float>(height)) *
+                                    params.camera.viewFromWorld();
+    glUseProgram(program_.handle());
+    glUniformMatrix4fv(u_.clipFromWorld, 1, GL_FALSE, glm::value_ptr(clipFromWorld));
+    glUniform3fv(u_.cameraPosition, 1, glm::value_ptr(params.camera.position));
+    glUniform3fv(u_.ambient, 1, glm::value_ptr(params.ambient));
+    glUniform1f(u_.exposure, params.exposure);
+    glUniform1i(u_.displayOutput, params.displayOutput ? 1 : 0);
+    glUniform1i(u_.lightCount, lights_.count());
+    glActiveTexture(GL_TEXTURE0);
+    glBindTexture(GL_TEXTURE_2D, lights_.handle());
+    glUniform1i(u_.lights, 0);
+    glBindVertexArray(vao_.handle());
+    glDrawElements(GL_TRIANGLES, indexCount_, GL_UNSIGNED_INT, nullptr);
+    glBindVertexArray(0);
+}
+
+}  // namespace lw::gl

@@ -1,0 +1,344 @@
+#include "protocol/messages.h"
+
+#include <algorithm>
+#include <numeric>
+
+namespace lw::protocol {
+
+// On the writing and measuring paths no serialize function below modifies its message (frame.h and
+// measureBits rely on this to serialize const messages); values are copied into locals first.
+
+const char* toString(MessageType type) {
+    switch (type) {
+        case MessageType::Hello: return "Hello";
+        case MessageType::Welcome: return "Welcome";
+        case MessageType::LightUpdate: return "LightUpdate";
+        case MessageType::Ack: return "Ack";
+        case MessageType::KeepAlive: return "KeepAlive";
+        case MessageType::Error: return "Error";
+    }
+    return "unknown";
+}
+
+bool isKnownMessageType(uint8_t type) {
+    return type >= static_cast<uint8_t>(MessageType::Hello) && type <= static_cast<uint8_t>(MessageType::Error);
+}
+
+const char* toString(ErrorCode code) {
+    switch (code) {
+        case ErrorCode::None: return "none";
+        case ErrorCode::BadMagic: return "bad magic (not a lightwire peer)";
+        case ErrorCode::VersionMismatch: return "protocol version mismatch";
+        case ErrorCode::Unauthorized: return "unauthorized";
+        case ErrorCode::MalformedFrame: return "malformed frame";
+        case ErrorCode::FrameTooLarge: return "frame too large";
+        case ErrorCode::TooManyClients: return "too many clients";
+        case ErrorCode::RateLimited: return "rate limited";
+        case ErrorCode::SlowClient: return "client too slow";
+        case ErrorCode::ServerShutdown: return "server shutting down";
+        case ErrorCode::Internal: return "internal error";
+    }
+    return "unknown";
+}
+
+// --- small fixed messages --------------------------------------------------------------------------------
+
+namespace {
+
+template <class Stream>
+bool serializeUint16(Stream& stream, uint16_t& value) {
+    uint32_t v = value;
+    LW_SERIALIZE_CHECK(stream.serializeBits(v, 16));
+    if constexpr (Stream::isReading) value = static_cast<uint16_t>(v);
+    return true;
+}
+
+// A varint that must fit 32 bits: cheap for the small budgets clients usually send.
+template <class Stream>
+bool serializeVarint32(Stream& stream, uint32_t& value) {
+    uint64_t v = value;
+    LW_SERIALIZE_CHECK(stream.serializeVarint(v));
+    if (v > UINT32_MAX) return false;
+    if constexpr (Stream::isReading) value = static_cast<uint32_t>(v);
+    return true;
+}
+
+}  // namespace
+
+template <class Stream>
+bool Hello::serialize(Stream& stream, const QuantizationContext&) {
+    // Fixed preamble: never changes (checkHelloPreamble reads it without the rest).
+    LW_SERIALIZE_CHECK(stream.serializeBits(magic, 32));
+    LW_SERIALIZE_CHECK(serializeUint16(stream, version));
+    LW_SERIALIZE_CHECK(serializeVarint32(stream, lightBudget));
+    LW_SERIALIZE_CHECK(serializeVarint32(stream, bandwidthBytesPerSecond));
+    LW_SERIALIZE_CHECK(stream.serializeBits(capabilities, 32));
+    LW_SERIALIZE_CHECK(stream.serializeString(authToken, kMaxAuthTokenLength));
+    LW_SERIALIZE_CHECK(stream.serializeString(clientName, kMaxClientNameLength));
+    return true;
+}
+
+ErrorCode checkHelloPreamble(std::span<const uint8_t> helloPayload) {
+    ReadStream stream(helloPayload);
+    uint32_t magic = 0, version = 0;
+    if (!stream.serializeBits(magic, 32) || !stream.serializeBits(version, 16)) return ErrorCode::MalformedFrame;
+    if (magic != kMagic) return ErrorCode::BadMagic;
+    if (version != kProtocolVersion) return ErrorCode::VersionMismatch;
+    return ErrorCode::None;
+}
+
+template <class Stream>
+bool Welcome::serialize(Stream& stream, const QuantizationContext&) {
+    LW_SERIALIZE_CHECK(serializeUint16(stream, version));
+    // Raw floats: the bounds define every position code after this, so they are sent exactly.
+    for (int axis = 0; axis < 3; ++axis) LW_SERIALIZE_CHECK(stream.serializeFloat(sceneBounds.min[axis]));
+    for (int axis = 0; axis < 3; ++axis) LW_SERIALIZE_CHECK(stream.serializeFloat(sceneBounds.max[axis]));
+    if (!isValid(sceneBounds)) return false;
+    LW_SERIALIZE_CHECK(stream.serializeUint64(sceneHash));
+    LW_SERIALIZE_CHECK(stream.serializeBits(tickHz, 32));
+    LW_SERIALIZE_CHECK(stream.serializeString(serverName, kMaxServerNameLength));
+    return true;
+}
+
+template <class Stream>
+bool ErrorMessage::serialize(Stream& stream, const QuantizationContext&) {
+    uint16_t raw = static_cast<uint16_t>(code);
+    LW_SERIALIZE_CHECK(serializeUint16(stream, raw));
+    if constexpr (Stream::isReading) code = static_cast<ErrorCode>(raw);
+    LW_SERIALIZE_CHECK(stream.serializeString(text, kMaxErrorTextLength));
+    return true;
+}
+
+template <class Stream>
+bool Ack::serialize(Stream& stream, const QuantizationContext&) {
+    return stream.serializeVarint(version);
+}
+
+template <class Stream>
+bool KeepAlive::serialize(Stream& stream, const QuantizationContext&) {
+    return stream.serializeUint64(serverTimeMicros);
+}
+
+// --- light deltas -------------------------------------------------------------------------------------------
+
+uint8_t fieldsUsedBy(LightType type) {
+    switch (type) {
+        case LightType::Point: return FieldType | FieldPosition | FieldIntensity | FieldRange;
+        case LightType::Spot: return kAllFields;
+        case LightType::Directional: return FieldType | FieldDirection | FieldIntensity;
+        case LightType::Vpl: return FieldType | FieldPosition | FieldDirection | FieldIntensity | FieldRange;
+    }
+    return kAllFields;
+}
+
+namespace {
+
+constexpr uint8_t kKnownMaskBits = kAllFields | FieldRemoved;
+// Smallest delta a reader can meet: 1 id bit (dense) + 8 mask bits. Bounds the count before allocating.
+constexpr size_t kMinLightDeltaBits = 9;
+
+bool isValidMask(uint32_t mask) {
+    if ((mask & ~uint32_t{kKnownMaskBits}) != 0) return false;
+    if ((mask & FieldRemoved) != 0 && mask != FieldRemoved) return false;
+    return true;
+}
+
+template <class Stream>
+bool serializeLightFields(Stream& stream, uint32_t mask, lw::Light& light, const QuantizationContext& ctx) {
+    if (mask & FieldType) {
+        uint32_t type = static_cast<uint32_t>(light.type);  // a writer's invalid enum fails the 2-bit check
+        LW_SERIALIZE_CHECK(stream.serializeBits(type, 2));
+        if constexpr (Stream::isReading) light.type = static_cast<LightType>(type);
+    }
+    if (mask & FieldPosition) {
+        PositionCode code;
+        if constexpr (Stream::isWriting) code = encodePosition(light.position, ctx.sceneBounds);
+        uint32_t x = code.x, y = code.y, z = code.z;
+        LW_SERIALIZE_CHECK(stream.serializeBits(x, 16));
+        LW_SERIALIZE_CHECK(stream.serializeBits(y, 16));
+        LW_SERIALIZE_CHECK(stream.serializeBits(z, 16));
+        if constexpr (Stream::isReading) {
+            light.position = decodePosition(
+                PositionCode{static_cast<uint16_t>(x), static_cast<uint16_t>(y), static_cast<uint16_t>(z)},
+                ctx.sceneBounds);
+        }
+    }
+    if (mask & FieldDirection) {
+        OctCode code;
+        if constexpr (Stream::isWriting) code = encodeOctahedral(light.direction, kDirectionBitsPerAxis);
+        constexpr uint32_t maxCode = octMaxCode(kDirectionBitsPerAxis);
+        LW_SERIALIZE_CHECK(stream.serializeInt(code.u, 0u, maxCode));
+        LW_SERIALIZE_CHECK(stream.serializeInt(code.v, 0u, maxCode));
+        if constexpr (Stream::isReading) light.direction = decodeOctahedral(code, kDirectionBitsPerAxis);
+    }
+    if (mask & FieldIntensity) {
+        uint32_t code = 0;
+        if constexpr (Stream::isWriting) code = encodeRgb9e5(light.intensity);
+        LW_SERIALIZE_CHECK(stream.serializeBits(code, 32));
+        if constexpr (Stream::isReading) light.intensity = decodeRgb9e5(code);
+    }
+    if (mask & FieldRange) {
+        uint32_t code = 0;
+        if constexpr (Stream::isWriting) code = encodeRange(light.rangeMeters);
+        LW_SERIALIZE_CHECK(stream.serializeBits(code, 16));
+        if constexpr (Stream::isReading) light.rangeMeters = decodeRange(static_cast<uint16_t>(code));
+    }
+    if (mask & FieldCone) {
+        // [-1, 1] at 1/4096 each (kConeMin, kConeMax, kConeResolution): 14 bits.
+        float cosInner = light.cosInner, cosOuter = light.cosOuter;
+        LW_SERIALIZE_CHECK(stream.serializeQuantized(cosInner, kConeMin, kConeMax, kConeResolution));
+        LW_SERIALIZE_CHECK(stream.serializeQuantized(cosOuter, kConeMin, kConeMax, kConeResolution));
+        if constexpr (Stream::isReading) light.cosInner = cosInner, light.cosOuter = cosOuter;
+    }
+    return true;
+}
+
+// Id of delta i given the previous id: first delta a varint of the id; later ones 1 bit "previous + 1",
+// else a varint of (id - previous - 2). Ids are strictly increasing, so every gap is >= 0.
+template <class Stream>
+bool serializeDeltaId(Stream& stream, uint32_t& id, bool first, uint32_t previous) {
+    if (first) {
+        uint64_t v = id;
+        LW_SERIALIZE_CHECK(stream.serializeVarint(v));
+        if (v > UINT32_MAX) return false;
+        if constexpr (Stream::isReading) id = static_cast<uint32_t>(v);
+        return true;
+    }
+    if constexpr (Stream::isWriting) {
+        if (id <= previous) return false;  // unsorted or duplicate: caller bug
+    } else {
+        if (previous == UINT32_MAX) return false;  // no id can follow
+    }
+    bool dense = id == previous + 1;
+    LW_SERIALIZE_CHECK(stream.serializeBool(dense));
+    if (dense) {
+        if constexpr (Stream::isReading) id = previous + 1;
+        return true;
+    }
+    uint64_t gap = uint64_t{id} - previous - 2;
+    LW_SERIALIZE_CHECK(stream.serializeVarint(gap));
+    const uint64_t value = uint64_t{previous} + 2 + gap;
+    if (value > UINT32_MAX) return false;
+    if constexpr (Stream::isReading) id = static_cast<uint32_t>(value);
+    return true;
+}
+
+template <class Stream>
+bool serializeDelta(Stream& stream, LightDelta& delta, bool first, uint32_t previousId,
+                    const QuantizationContext& ctx) {
+    LW_SERIALIZE_CHECK(serializeDeltaId(stream, delta.id, first, previousId));
+    uint32_t mask = delta.mask;
+    LW_SERIALIZE_CHECK(stream.serializeBits(mask, 8));
+    if (!isValidMask(mask)) return false;
+    if constexpr (Stream::isReading) {
+        delta.mask = static_cast<uint8_t>(mask);
+        delta.value = lw::Light{};
+        delta.value.id = delta.id;
+    }
+    return serializeLightFields(stream, mask, delta.value, ctx);
+}
+
+}  // namespace
+
+template <class Stream>
+bool LightUpdate::serialize(Stream& stream, const QuantizationContext& ctx) {
+    LW_SERIALIZE_CHECK(stream.serializeVarint(baseVersion));
+    LW_SERIALIZE_CHECK(stream.serializeVarint(version));
+    if (baseVersion != 0 && version <= baseVersion) return false;
+
+    uint64_t count = deltas.size();
+    LW_SERIALIZE_CHECK(stream.serializeVarint(count));
+    if (count > kMaxDeltasPerUpdate) return false;
+
+    if constexpr (Stream::isReading) {
+        // Hostile counts die here, before any allocation.
+        if (count > stream.bitsRemaining() / kMinLightDeltaBits) return false;
+        deltas.clear();
+        deltas.resize(static_cast<size_t>(count));
+        uint32_t previous = 0;
+        for (size_t i = 0; i < deltas.size(); ++i) {
+            LW_SERIALIZE_CHECK(serializeDelta(stream, deltas[i], i == 0, previous, ctx));
+            previous = deltas[i].id;
+        }
+    } else {
+        // Write in id order without touching the message: usually it is already sorted.
+        const auto byId = [this](size_t a, size_t b) { return deltas[a].id < deltas[b].id; };
+        std::vector<size_t> order;
+        const bool sorted = std::adjacent_find(deltas.begin(), deltas.end(), [](const LightDelta& a, const LightDelta& b) {
+                                return a.id >= b.id;
+                            }) == deltas.end();
+        if (!sorted) {
+            order.resize(deltas.size());
+            std::iota(order.begin(), order.end(), size_t{0});
+            std::sort(order.begin(), order.end(), byId);
+        }
+        uint32_t previous = 0;
+        for (size_t i = 0; i < deltas.size(); ++i) {
+            LightDelta& delta = deltas[sorted ? i : order[i]];
+            if (delta.value.id != delta.id) return false;  // the documented invariant; catches stale copies
+            LW_SERIALIZE_CHECK(serializeDelta(stream, delta, i == 0, previous, ctx));
+            previous = delta.id;
+        }
+    }
+    return true;
+}
+
+lw::Light applyDelta(const lw::Light& old, const LightDelta& delta) {
+    lw::Light light = old;
+    light.id = delta.id;
+    if (delta.mask & FieldRemoved) return light;
+    const lw::Light& v = delta.value;
+    if (delta.mask & FieldType) light.type = v.type;
+    if (delta.mask & FieldPosition) light.position = v.position;
+    if (delta.mask & FieldDirection) light.direction = v.direction;
+    if (delta.mask & FieldIntensity) light.intensity = v.intensity;
+    if (delta.mask & FieldRange) light.rangeMeters = v.rangeMeters;
+    if (delta.mask & FieldCone) light.cosInner = v.cosInner, light.cosOuter = v.cosOuter;
+    return light;
+}
+
+uint8_t diffMask(const lw::Light& a, const lw::Light& b, const QuantizationContext& ctx) {
+    uint8_t mask = 0;
+    if (a.type != b.type) mask |= FieldType;
+    if (!(encodePosition(a.position, ctx.sceneBounds) == encodePosition(b.position, ctx.sceneBounds))) {
+        mask |= FieldPosition;
+    }
+    if (!(encodeOctahedral(a.direction, kDirectionBitsPerAxis) == encodeOctahedral(b.direction, kDirectionBitsPerAxis))) {
+        mask |= FieldDirection;
+    }
+    if (encodeRgb9e5(a.intensity) != encodeRgb9e5(b.intensity)) mask |= FieldIntensity;
+    if (encodeRange(a.rangeMeters) != encodeRange(b.rangeMeters)) mask |= FieldRange;
+    if (encodeCone(a.cosInner) != encodeCone(b.cosInner) || encodeCone(a.cosOuter) != encodeCone(b.cosOuter)) {
+        mask |= FieldCone;
+    }
+    return mask;
+}
+
+lw::Light quantized(const lw::Light& light, const QuantizationContext& ctx) {
+    lw::Light q = light;
+    q.position = decodePosition(encodePosition(light.position, ctx.sceneBounds), ctx.sceneBounds);
+    q.direction = decodeOctahedral(encodeOctahedral(light.direction, kDirectionBitsPerAxis), kDirectionBitsPerAxis);
+    q.intensity = decodeRgb9e5(encodeRgb9e5(light.intensity));
+    q.rangeMeters = decodeRange(encodeRange(light.rangeMeters));
+    q.cosInner = decodeCone(encodeCone(light.cosInner));
+    q.cosOuter = decodeCone(encodeCone(light.cosOuter));
+    return q;
+}
+
+// --- the three streams ---------------------------------------------------------------------------------------
+
+#define LW_INSTANTIATE_SERIALIZE(Message)                                                  \
+    template bool Message::serialize<WriteStream>(WriteStream&, const QuantizationContext&); \
+    template bool Message::serialize<ReadStream>(ReadStream&, const QuantizationContext&);   \
+    template bool Message::serialize<MeasureStream>(MeasureStream&, const QuantizationContext&);
+
+LW_INSTANTIATE_SERIALIZE(Hello)
+LW_INSTANTIATE_SERIALIZE(Welcome)
+LW_INSTANTIATE_SERIALIZE(ErrorMessage)
+LW_INSTANTIATE_SERIALIZE(Ack)
+LW_INSTANTIATE_SERIALIZE(KeepAlive)
+LW_INSTANTIATE_SERIALIZE(LightUpdate)
+
+#undef LW_INSTANTIATE_SERIALIZE
+
+}  // namespace lw::protocol

@@ -1,0 +1,189 @@
+#pragma once
+// The protocol's messages (DESIGN.md, "Protocol"). Each has ONE serialize function for write, read and
+// measure (defined in messages.cpp and instantiated there for the three streams). A reader re-checks
+// every range and size: the bytes come from the network and may be hostile.
+//
+// Compatibility rules, forever: the frame header (frame.h), Hello's first 48 bits (magic, version) and
+// the ErrorMessage layout never change, so any two versions can say "version mismatch" to each other.
+// Everything else may change with kProtocolVersion.
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "protocol/bitstream.h"
+#include "protocol/quantize.h"
+#include "shared/light.h"
+
+namespace lw::protocol {
+
+constexpr uint32_t kMagic = 0x5249574C;  // bytes "LWIR" when written little-endian
+constexpr uint16_t kProtocolVersion = 1;
+constexpr uint32_t kMaxFrameBytes = 4u << 20;  // payload limit; a 4096-VPL snapshot is ~67 KiB
+
+constexpr uint32_t kMaxAuthTokenLength = 256;
+constexpr uint32_t kMaxClientNameLength = 64;
+constexpr uint32_t kMaxServerNameLength = 64;
+constexpr uint32_t kMaxErrorTextLength = 512;
+constexpr uint32_t kCapabilityZstd = 1u << 0;
+
+enum class MessageType : uint8_t { Hello = 1, Welcome = 2, LightUpdate = 3, Ack = 4, KeepAlive = 5, Error = 6 };
+const char* toString(MessageType type);
+bool isKnownMessageType(uint8_t type);
+
+enum class ErrorCode : uint16_t {
+    None = 0,
+    BadMagic = 1,
+    VersionMismatch = 2,
+    Unauthorized = 3,
+    MalformedFrame = 4,
+    FrameTooLarge = 5,
+    TooManyClients = 6,
+    RateLimited = 7,
+    SlowClient = 8,
+    ServerShutdown = 9,
+    Internal = 10,
+};
+const char* toString(ErrorCode code);  // "unknown" for codes a newer peer may send
+
+// Client -> server, first frame. magic and version are fixed 32/16-bit fields at the front so a server
+// can tell "another version" from "not lightwire at all" before parsing the rest (checkHelloPreamble).
+struct Hello {
+    static constexpr MessageType kType = MessageType::Hello;
+    uint32_t magic = kMagic;
+    uint16_t version = kProtocolVersion;
+    uint32_t lightBudget = 0;              // most lights the client wants; 0 = unlimited
+    uint32_t bandwidthBytesPerSecond = 0;  // 0 = unlimited
+    uint32_t capabilities = 0;             // kCapability* bits
+    std::string authToken;                 // at most kMaxAuthTokenLength bytes
+    std::string clientName;                // at most kMaxClientNameLength bytes
+
+    template <class Stream>
+    bool serialize(Stream& stream, const QuantizationContext& ctx);
+    bool operator==(const Hello&) const = default;
+};
+
+// Reads only Hello's fixed preamble from a Hello payload: None when magic and version match this build,
+// else BadMagic, VersionMismatch, or MalformedFrame (fewer than 6 bytes).
+ErrorCode checkHelloPreamble(std::span<const uint8_t> helloPayload);
+
+// Server -> client, answer to Hello. sceneBounds is the QuantizationContext for every LightUpdate that
+// follows; a reader rejects bounds that are not finite with min <= max.
+struct Welcome {
+    static constexpr MessageType kType = MessageType::Welcome;
+    uint16_t version = kProtocolVersion;
+    Bounds sceneBounds;
+    uint64_t sceneHash = 0;
+    uint32_t tickHz = 0;
+    std::string serverName;  // at most kMaxServerNameLength bytes
+
+    template <class Stream>
+    bool serialize(Stream& stream, const QuantizationContext& ctx);
+    bool operator==(const Welcome&) const = default;
+};
+
+// Either direction, just before closing. Codes outside ErrorCode are accepted (a newer peer's reason
+// must still reach the log) and print as "unknown".
+struct ErrorMessage {
+    static constexpr MessageType kType = MessageType::Error;
+    ErrorCode code = ErrorCode::None;
+    std::string text;  // at most kMaxErrorTextLength bytes
+
+    template <class Stream>
+    bool serialize(Stream& stream, const QuantizationContext& ctx);
+    bool operator==(const ErrorMessage&) const = default;
+};
+
+// Client -> server: "I have applied every update up to `version`; send the next one" (flow control).
+struct Ack {
+    static constexpr MessageType kType = MessageType::Ack;
+    uint64_t version = 0;
+
+    template <class Stream>
+    bool serialize(Stream& stream, const QuantizationContext& ctx);
+    bool operator==(const Ack&) const = default;
+};
+
+// Server -> client when nothing changed, so a static scene costs only these.
+struct KeepAlive {
+    static constexpr MessageType kType = MessageType::KeepAlive;
+    uint64_t serverTimeMicros = 0;
+
+    template <class Stream>
+    bool serialize(Stream& stream, const QuantizationContext& ctx);
+    bool operator==(const KeepAlive&) const = default;
+};
+
+// --- light deltas --------------------------------------------------------------------------------------
+
+enum FieldMask : uint8_t {
+    FieldType = 1,
+    FieldPosition = 2,
+    FieldDirection = 4,
+    FieldIntensity = 8,
+    FieldRange = 16,
+    FieldCone = 32,  // cosInner and cosOuter together
+    FieldRemoved = 128,  // alone: the light is gone; no other bit may be set with it
+};
+constexpr uint8_t kAllFields = FieldType | FieldPosition | FieldDirection | FieldIntensity | FieldRange | FieldCone;
+
+// The fields a light of this type uses: what a snapshot must send for a receiver that starts from
+// lw::Light{} to shade it exactly as the sender does.
+uint8_t fieldsUsedBy(LightType type);
+
+// Field layout on the wire, in this order, each only when its mask bit is set:
+//   type      2 bits                 LightType
+//   position  3 x 16 bits            encodePosition in QuantizationContext::sceneBounds
+//   direction 2 x 12 bits            octahedral, <= octMaxAngularErrorRadians(12) = 1.04e-3 rad
+//   intensity 32 bits                RGB9E5, <= rgb9e5MaxAbsError (0.2 % of the brightest channel)
+//   range     16 bits                log in [1e-4, 1e6] m, relative error <= kRangeMaxRelativeError
+//   cone      2 x 14 bits            cosInner, cosOuter in [-1, 1] at 1/4096
+constexpr int kDirectionBitsPerAxis = 12;
+
+struct LightDelta {
+    uint32_t id = 0;
+    uint8_t mask = 0;  // FieldMask bits
+    lw::Light value;   // only the masked fields are meaningful and serialized; value.id == id
+};
+
+// A full VPL record (type, position, direction, intensity, range) with a dense id is 131 bits.
+// The worst-case delta (sparse 32-bit id gap, every field) is kMaxLightDeltaBits; a server splitting a
+// large snapshot can fit (kMaxFrameBytes * 8 - 200) / kMaxLightDeltaBits deltas in one frame safely.
+constexpr int kMaxLightDeltaBits = 1 + 40 + 8 + 2 + 48 + 24 + 32 + 16 + 28;
+// A reader rejects a count above this, or above what the remaining bits could hold, before allocating.
+constexpr uint64_t kMaxDeltasPerUpdate = 1u << 20;
+
+// Server -> client. Deltas are written sorted by id (the writer sorts a copy of the order; it does not
+// modify the message) and ids are gap-coded: 1 bit when id = previous + 1 (dense VPL ids), else a
+// varint of the gap. Duplicate ids make the writer fail.
+struct LightUpdate {
+    static constexpr MessageType kType = MessageType::LightUpdate;
+    uint64_t baseVersion = 0;  // the version this applies on top of; 0 = full snapshot
+    uint64_t version = 0;      // > baseVersion unless baseVersion == 0
+    std::vector<LightDelta> deltas;
+
+    template <class Stream>
+    bool serialize(Stream& stream, const QuantizationContext& ctx);
+};
+
+// The light after applying `delta`: only the masked fields change; FieldRemoved changes nothing (the
+// caller erases the light). Result id is delta.id.
+lw::Light applyDelta(const lw::Light& old, const LightDelta& delta);
+
+// The fields whose *quantised* values differ between a and b, so a wobble below the resolution sends
+// nothing. Never sets FieldRemoved. Compare the light the receiver was last sent with the new one.
+uint8_t diffMask(const lw::Light& a, const lw::Light& b, const QuantizationContext& ctx);
+
+// What the receiver will see for `light` after a round trip with every field sent.
+lw::Light quantized(const lw::Light& light, const QuantizationContext& ctx);
+
+// Bits a message will take on the wire (payload only, before byte padding); 0 if it cannot be written.
+template <class M>
+size_t measureBits(const M& message, const QuantizationContext& ctx) {
+    MeasureStream stream;
+    // serialize does not modify the message on the writing/measuring path.
+    if (!const_cast<M&>(message).serialize(stream, ctx)) return 0;
+    return stream.bitsProcessed();
+}
+
+}  // namespace lw::protocol

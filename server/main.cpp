@@ -1,0 +1,176 @@
+// lightwire-server: loads a scene, computes its indirect light as VPLs with Embree, and streams the
+// lights to any number of clients as delta updates over TCP (thesis §4.2).
+#include <unistd.h>
+
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+
+#include <CLI/CLI.hpp>
+#include <asio.hpp>
+#include <fmt/format.h>
+
+#include "protocol/messages.h"
+#include "server/daemon.h"
+#include "server/light_state.h"
+#include "server/lighting_server.h"
+#include "server/lighting_solver.h"
+#include "shared/log.h"
+#include "shared/scene.h"
+#include "shared/scene_path.h"
+
+namespace {
+
+struct Options {
+    std::string scene = "cornell";
+    std::string bind = "127.0.0.1";
+    uint16_t port = 7447;
+    uint32_t vpls = 1024;
+    uint32_t bounces = 1;
+    float rangeThreshold = 0.05f;
+    double tickHz = 30.0;
+    uint32_t maxClients = 1024;
+    std::string authToken;
+    bool daemon = false;
+    std::string pidFile;
+    std::string logFile = "lightwire-server.log";
+    std::string portFile;
+    std::string logLevel = "info";
+};
+
+int run(const Options& opt, lw::Daemon& daemon) {
+    using namespace lw;
+    const Scene scene = loadScene(resolveScenePath(opt.scene));
+    log::info("scene {}: {} triangles, {} materials, {} primary lights", scene.sourcePath.string(), scene.triangleCount(),
+              scene.materials.size(), scene.lights.size());
+
+    VplSettings settings;
+    settings.vplCount = opt.vpls;
+    settings.bounces = opt.bounces;
+    settings.rangeThreshold = opt.rangeThreshold;
+    LightingSolver solver(scene, settings);
+    log::info("embree BVH built in {:.1f} ms", solver.embree().buildMilliseconds());
+
+    LightState state(protocol::QuantizationContext{protocol::Bounds{scene.bounds.min, scene.bounds.max}});
+    const auto clock0 = std::chrono::steady_clock::now();
+    TickStats first;
+    state.replace(solver.update(0.0, first));
+    log::info("instant radiosity: {} VPLs from {} lights ({} bounce{}), {} rays in {:.1f} ms", first.vplCount, first.lightsResolved,
+              settings.bounces, settings.bounces == 1 ? "" : "s", first.vpl.raysTraced, first.vpl.milliseconds);
+
+    protocol::Welcome welcome;
+    welcome.version = protocol::kProtocolVersion;
+    welcome.sceneBounds = state.quantization().sceneBounds;
+    welcome.sceneHash = scene.contentHash;
+    welcome.tickHz = static_cast<uint32_t>(opt.tickHz);
+    welcome.serverName = "lightwire-server";
+
+    asio::io_context io(1);
+    SessionLimits limits;
+    limits.authToken = opt.authToken;
+    LightingServer server(io, ListenOptions{opt.bind, opt.port, opt.maxClients}, limits, state, welcome);
+    const std::string where = fmt::format("{}:{}", opt.bind, server.port());
+    log::info("listening on {}", where);
+    if (!opt.portFile.empty()) std::ofstream(opt.portFile) << server.port() << "\n";
+    daemon.ready(fmt::format("lightwire-server listening on {} (pid {})", where, getpid()));
+    std::printf("lightwire-server listening on %s\n", where.c_str());
+    std::fflush(stdout);
+
+    asio::signal_set signals(io, SIGINT, SIGTERM);
+    signals.async_wait([&](const asio::error_code& ec, int signo) {
+        if (ec) return;
+        log::info("signal {}: shutting down", signo);
+        server.stop();
+        // Give sessions a moment to flush their shutdown frames, then end the loop.
+        auto t = std::make_shared<asio::steady_timer>(io, std::chrono::milliseconds(100));
+        t->async_wait([&io, t](const asio::error_code&) { io.stop(); });
+    });
+
+    // Animated lights: a tick timer re-solves what moved and wakes the sessions that are ready.
+    asio::steady_timer tick(io);
+    std::function<void()> armTick;
+    if (solver.dynamic() && opt.tickHz > 0.0) {
+        const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(1.0 / opt.tickHz));
+        armTick = [&, period] {
+            tick.expires_after(period);
+            tick.async_wait([&](const asio::error_code& ec) {
+                if (ec) return;
+                const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - clock0).count();
+                TickStats stats;
+                if (state.replace(solver.update(t, stats))) server.lightsChanged();
+                state.pruneRemovedBefore(server.oldestAckedVersion());
+                log::debug("tick t={:.2f}s: {} lights re-solved, {:.2f} ms", t, stats.lightsResolved, stats.vpl.milliseconds);
+                armTick();
+            });
+        };
+        armTick();
+        log::info("{} animated lights: ticking at {} Hz", scene.lights.size(), opt.tickHz);
+    } else {
+        log::info("static lighting: solved once, clients get one snapshot and keep-alives");
+    }
+
+    io.run();
+    const ServerTotals totals = server.totals();
+    log::info("stopped: {} clients served, {} rejected, {} bytes sent in {} updates", totals.clientsAccepted, totals.clientsRejected,
+              totals.bytesSent, totals.updatesSent);
+    return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    lw::log::setTag("lightwire-server");
+    Options opt;
+    CLI::App app{"lightwire-server: computes indirect light as virtual point lights and streams it to lightwire clients"};
+    app.add_option("--scene", opt.scene, "glTF file, or the name of a built-in scene (cornell, atrium)")->capture_default_str();
+    app.add_option("--bind", opt.bind, "address to listen on")->capture_default_str();
+    app.add_option("--port", opt.port, "TCP port; 0 picks a free one and prints it")->capture_default_str();
+    app.add_option("--vpls", opt.vpls, "VPL budget over all lights (0: direct light only)")->capture_default_str()->check(CLI::Range(0u, 1u << 22));
+    app.add_option("--bounces", opt.bounces, "indirect bounces per light path")->capture_default_str()->check(CLI::Range(1u, 8u));
+    app.add_option("--vpl-range-threshold", opt.rangeThreshold, "VPL range cut, as a fraction of a VPL's share of the mean indirect irradiance")
+        ->capture_default_str()
+        ->check(CLI::Range(1e-6f, 10.0f));
+    app.add_option("--tick-hz", opt.tickHz, "light animation ticks per second")->capture_default_str()->check(CLI::Range(0.0, 1000.0));
+    app.add_option("--max-clients", opt.maxClients, "clients served at once; more are refused")->capture_default_str()->check(CLI::Range(1u, 100000u));
+    app.add_option("--auth-token", opt.authToken, "require clients to present this token");
+    app.add_flag("--daemon", opt.daemon, "detach and run in the background once listening");
+    app.add_option("--pid-file", opt.pidFile, "with --daemon: write the daemon's pid here");
+    app.add_option("--log-file", opt.logFile, "with --daemon: where the log goes")->capture_default_str();
+    app.add_option("--port-file", opt.portFile, "write the port listened on to this file");
+    app.add_option("--log-level", opt.logLevel, "debug, info, warn, error or off")->capture_default_str();
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        return app.exit(e);
+    }
+    lw::log::Level level;
+    if (!lw::log::parseLevel(opt.logLevel, level)) {
+        std::fprintf(stderr, "lightwire-server: --log-level %s: expected debug, info, warn, error or off\n", opt.logLevel.c_str());
+        return 2;
+    }
+    lw::log::setLevel(level);
+
+    lw::Daemon daemon;
+    if (opt.daemon) {
+        // Fail in the foreground on the cheap checks, then detach before Embree starts its threads.
+        try {
+            lw::resolveScenePath(opt.scene);
+        } catch (const lw::SceneError& e) {
+            std::fprintf(stderr, "lightwire-server: %s\n", e.what());
+            return 2;
+        }
+        daemon = lw::Daemon::detach(opt.logFile, opt.pidFile);
+    }
+    try {
+        return run(opt, daemon);
+    } catch (const lw::SceneError& e) {
+        lw::log::error("{}", e.what());
+        daemon.failed(e.what());
+        return 2;
+    } catch (const std::exception& e) {
+        lw::log::error("{}", e.what());
+        daemon.failed(e.what());
+        return 1;
+    }
+}

@@ -1,0 +1,9 @@
+# GPU tests of the client's GL platform layer: need a headless EGL context (Mesa llvmpipe in CI).
+# The window test runs only when DISPLAY is set: xvfb-run -a ./gl_platform_test
+add_executable(gl_platform_test gl_platform_test.cpp)
+# OpenGL::OpenGL (libOpenGL) is linked beside libGLESv2 on purpose: the gl45 renderer will do the same,
+# and the GL 4.5 tests here check that both dispatch libraries coexist in one process (glvnd).
+target_link_libraries(gl_platform_test PRIVATE lightwire_gl OpenGL::OpenGL GTest::gtest GTest::gtest_main
+                      lightwire_warnings)
+add_test(NAME gl_platform_test COMMAND gl_platform_test)
+set_tests_properties(gl_platform_test PROPERTIES LABELS "gpu" TIMEOUT 120)

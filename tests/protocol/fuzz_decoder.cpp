@@ -1,0 +1,72 @@
+// libFuzzer target for the decoder side (DESIGN.md: "a fuzz target covers the decoder"). Feeds the
+// bytes to a FrameReader in two chunks, then every decoder on every frame, and every decoder on the raw
+// bytes as a payload. Any crash, sanitizer report or huge allocation is a bug.
+// Build with clang: -fsanitize=fuzzer,address,undefined (tests/protocol/CMakeLists.txt does, under
+// clang). With g++, -DLW_FUZZ_MAIN adds a main() that replays the files named on the command line.
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "protocol/frame.h"
+
+namespace {
+
+using namespace lw::protocol;
+
+// Bounds come from the first bytes when there are enough, so position decoding sees odd boxes too.
+QuantizationContext contextFrom(std::span<const uint8_t> bytes) {
+    QuantizationContext ctx{Bounds{glm::vec3(-100.0f), glm::vec3(100.0f)}};
+    if (bytes.size() > 0 && (bytes[0] & 1)) ctx.sceneBounds = Bounds{glm::vec3(0.0f), glm::vec3(0.0f)};
+    return ctx;
+}
+
+template <class M>
+void tryDecode(std::span<const uint8_t> payload, const QuantizationContext& ctx) {
+    M message;
+    if (decodePayload(payload, message, ctx)) {
+        // Whatever decodes must encode again: decoded values are always in range.
+        std::vector<uint8_t> again = encodeFrame(message, ctx);
+        if (again.empty()) __builtin_trap();
+    }
+}
+
+void decodeAll(std::span<const uint8_t> payload, const QuantizationContext& ctx) {
+    tryDecode<Hello>(payload, ctx);
+    tryDecode<Welcome>(payload, ctx);
+    tryDecode<ErrorMessage>(payload, ctx);
+    tryDecode<Ack>(payload, ctx);
+    tryDecode<KeepAlive>(payload, ctx);
+    tryDecode<LightUpdate>(payload, ctx);
+    (void)checkHelloPreamble(payload);
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+    const std::span<const uint8_t> bytes(data, size);
+    const QuantizationContext ctx = contextFrom(bytes);
+    decodeAll(bytes, ctx);
+
+    FrameReader reader;
+    const size_t split = size / 2;
+    reader.feed(bytes.first(split));
+    reader.feed(bytes.subspan(split));
+    Frame frame;
+    while (reader.next(frame) == FrameReader::Status::Frame) decodeAll(frame.payload, ctx);
+    return 0;
+}
+
+#ifdef LW_FUZZ_MAIN
+#include <fstream>
+#include <iterator>
+#include <vector>
+
+int main(int argc, char** argv) {
+    for (int i = 1; i < argc; ++i) {
+        std::ifstream in(argv[i], std::ios::binary);
+        const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        LLVMFuzzerTestOneInput(bytes.data(), bytes.size());
+    }
+    return 0;
+}
+#endif
