@@ -28,6 +28,7 @@ struct Options {
     std::string scene = "cornell";
     std::string server = "127.0.0.1:7447";
     bool noServer = false;
+    bool requireServer = false;
     bool window = false;
     bool headless = false;
     int width = 640;
@@ -118,9 +119,15 @@ int runHeadless(const Options& opt, const lw::Scene& scene, LightSource& src, fl
         log::error("{}", error);
         return 1;
     }
-    if (src.net && !src.net->waitForLights(std::chrono::milliseconds(static_cast<int64_t>(opt.waitSeconds * 1000))))
+    if (src.net && !src.net->waitForLights(std::chrono::milliseconds(static_cast<int64_t>(opt.waitSeconds * 1000)))) {
+        const std::string why = src.net->lastError().empty() ? lw::toString(src.net->state()) : src.net->lastError();
+        if (opt.requireServer) {
+            log::error("no lights from {} after {:.1f} s ({}), and --require-server was given", opt.server, opt.waitSeconds, why);
+            return 3;
+        }
         log::warn("no lights from {} after {:.1f} s ({}): rendering with the scene's primary lights and a fallback ambient term",
-                  opt.server, opt.waitSeconds, src.net->lastError().empty() ? lw::toString(src.net->state()) : src.net->lastError());
+                  opt.server, opt.waitSeconds, why);
+    }
 
     std::vector<Light> lights;
     glm::vec3 ambient(0.0f);
@@ -253,7 +260,8 @@ int main(int argc, char** argv) {
     CLI::App app{"lightwire-client: renders a scene with the lights a lightwire-server streams"};
     app.add_option("--scene", opt.scene, "glTF file, or the name of a built-in scene (cornell, atrium)")->capture_default_str();
     app.add_option("--server", opt.server, "lightwire-server to connect to, HOST:PORT")->capture_default_str();
-    app.add_flag("--no-server", opt.noServer, "render alone: the scene's primary lights and a fallback ambient term");
+    auto* noServer = app.add_flag("--no-server", opt.noServer, "render alone: the scene's primary lights and a fallback ambient term");
+    app.add_flag("--require-server", opt.requireServer, "headless: fail (exit 3) unless the server's lights arrive within --wait")->excludes(noServer);
     auto* headless = app.add_flag("--headless", opt.headless, "render offscreen through EGL and write an image (the default)");
     app.add_flag("--window", opt.window, "open a window (GLFW, EGL context API) with a fly camera")->excludes(headless);
     app.add_option("--width", opt.width, "image width in pixels")->capture_default_str()->check(CLI::Range(1, 16384));

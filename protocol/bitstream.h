@@ -293,7 +293,8 @@ public:
     bool error() const { return error_; }
 
     // True when everything after the last field is zero padding inside the last byte: the check that
-    // turns trailing garbage into a malformed message.
+    // turns trailing garbage into a malformed message. Call it once, after the last field (it consumes
+    // the padding).
     bool atEndWithZeroPadding() {
         if (error_ || bitsRemaining() >= 8) return false;
         const int pad = static_cast<int>(bitsRemaining());

@@ -76,11 +76,16 @@ void Session::readMore() {
 void Session::handleFrame(const protocol::Frame& frame) {
     const auto& q = state_.quantization();
     if (phase_ == Phase::AwaitHello) {
-        protocol::Hello hello;
-        if (frame.type != protocol::MessageType::Hello || !protocol::decode(frame, hello, q)) {
-            close(protocol::ErrorCode::MalformedFrame, "expected a Hello frame first");
-            return;
+        if (frame.type != protocol::MessageType::Hello) return close(protocol::ErrorCode::MalformedFrame, "expected a Hello frame first");
+        // Magic and version first: their layout never changes, so a client of another version is told
+        // "version mismatch" rather than "malformed".
+        if (const auto code = protocol::checkHelloPreamble(frame.payload); code != protocol::ErrorCode::None) {
+            if (code == protocol::ErrorCode::VersionMismatch)
+                return close(code, fmt::format("client speaks another protocol version; this server speaks {}", protocol::kProtocolVersion));
+            return close(code, code == protocol::ErrorCode::BadMagic ? "not a lightwire client (bad magic)" : "malformed Hello");
         }
+        protocol::Hello hello;
+        if (!protocol::decode(frame, hello, q)) return close(protocol::ErrorCode::MalformedFrame, "malformed Hello");
         handleHello(hello);
         return;
     }

@@ -136,6 +136,12 @@ struct NetClient::Impl {
             case protocol::MessageType::Welcome: {
                 protocol::Welcome w;
                 if (!protocol::decode(frame, w, quantization)) return lost("malformed Welcome"), false;
+                if (w.version != protocol::kProtocolVersion) {
+                    fail(fmt::format("server {}:{} speaks protocol version {}, this client speaks {}", options.host, options.port, w.version,
+                                     protocol::kProtocolVersion),
+                         false);
+                    return false;
+                }
                 quantization.sceneBounds = w.sceneBounds;
                 if (options.expectedSceneHash && w.sceneHash != options.expectedSceneHash)
                     log::warn("server {}:{} serves a different scene (hash {:016x}, this client loaded {:016x}); lights may not fit the geometry",

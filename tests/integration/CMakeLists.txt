@@ -1,1 +1,8 @@
-# integration tests
+# Client-server tests with the real binaries on loopback (headless EGL on llvmpipe in CI).
+add_executable(pipeline_test pipeline_test.cpp process.cpp)
+target_link_libraries(pipeline_test PRIVATE lightwire_protocol lightwire_shared GTest::gtest_main lightwire_warnings)
+target_compile_definitions(pipeline_test PRIVATE
+  LW_SERVER_BIN="$<TARGET_FILE:lightwire-server>"
+  LW_CLIENT_BIN="$<TARGET_FILE:lightwire-client>")
+add_dependencies(pipeline_test lightwire-server lightwire-client lightwire-scenes)
+gtest_discover_tests(pipeline_test PROPERTIES LABELS "gpu;integration" TIMEOUT 300)

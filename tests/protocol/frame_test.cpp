@@ -157,8 +157,7 @@ TEST(Frame, TruncatedAndPaddedPayloadsFailToDecode) {
 }
 
 TEST(Frame, NonZeroPaddingBitsRejected) {
-    // Ack{1}: payload 0x01 (8 bits, no padding). KeepAlive has 64 bits. Use a Hello whose last string
-    // is byte aligned... simplest: LightUpdate removal with 1-bit dense id leaves padding in the last byte.
+    // Two removals with dense ids are 49 bits: 7 padding bits in the last byte, which must be zero.
     LightUpdate update{0, 1, {LightDelta{0, FieldRemoved, {}}, LightDelta{1, FieldRemoved, lw::Light{.id = 1}}}};
     std::vector<uint8_t> frame = encodeFrame(update);
     ASSERT_FALSE(frame.empty());

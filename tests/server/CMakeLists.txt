@@ -1,1 +1,5 @@
-# server tests
+add_executable(server_test
+  light_state_test.cpp
+)
+target_link_libraries(server_test PRIVATE lightwire_server_core lightwire_client_net GTest::gtest_main lightwire_warnings)
+gtest_discover_tests(server_test)

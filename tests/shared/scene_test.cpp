@@ -40,13 +40,21 @@ std::string triangleGltf(const std::string& extraTopLevel = "", const std::strin
       "buffers":[{"byteLength":44,"uri":")" + bufferUri + R"("}])" + extraTopLevel + "}";
 }
 
-void expectError(const fs::path& file, const std::string& fragment) {
+void replaceOnce(std::string& text, const std::string& from, const std::string& to) {
+    const size_t at = text.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    text.replace(at, from.size(), to);
+}
+
+// Loading `file` fails with a message naming `named` (default: the file itself) and holding `fragment`.
+void expectError(const fs::path& file, const std::string& fragment, const fs::path& named = {}) {
+    const fs::path blamed = named.empty() ? file : named;
     try {
         loadScene(file);
         FAIL() << "loading " << file << " should have failed";
     } catch (const SceneError& e) {
         const std::string what = e.what();
-        EXPECT_NE(what.find(file.filename().string()), std::string::npos) << "error does not name the file: " << what;
+        EXPECT_NE(what.find(blamed.filename().string()), std::string::npos) << "error does not name the file: " << what;
         EXPECT_NE(what.find(fragment), std::string::npos) << "expected '" << fragment << "' in: " << what;
     }
 }
@@ -79,8 +87,8 @@ TEST(SceneLoading, LightsNeedAKnownTypeAndGetAFiniteRange) {
     const std::string lights = R"(,"extensionsUsed":["KHR_lights_punctual"],"extensions":{"KHR_lights_punctual":{"lights":[{"name":"bulb","type":"point","intensity":5}]}})";
     std::string text = triangleGltf(lights);
     // Attach the light to a second node.
-    text.replace(text.find(R"("nodes":[{"mesh":0}])"), 21, R"("nodes":[{"mesh":0},{"translation":[0,1,0],"extensions":{"KHR_lights_punctual":{"light":0}}}])");
-    text.replace(text.find(R"("scenes":[{"nodes":[0]}])"), 24, R"("scenes":[{"nodes":[0,1]}])");
+    replaceOnce(text, R"("nodes":[{"mesh":0}])", R"("nodes":[{"mesh":0},{"translation":[0,1,0],"extensions":{"KHR_lights_punctual":{"light":0}}}])");
+    replaceOnce(text, R"("scenes":[{"nodes":[0]}])", R"("scenes":[{"nodes":[0,1]}])");
     const Scene s = loadScene(dir.write("light.gltf", text));
     ASSERT_EQ(s.lights.size(), 1u);
     EXPECT_EQ(s.lights[0].light.type, LightType::Point);
@@ -89,7 +97,7 @@ TEST(SceneLoading, LightsNeedAKnownTypeAndGetAFiniteRange) {
     EXPECT_FLOAT_EQ(s.lights[0].light.position.y, 1.0f);
 
     std::string bad = text;
-    bad.replace(bad.find(R"("type":"point")"), 14, R"("type":"area")");
+    replaceOnce(bad, R"("type":"point")", R"("type":"area")");
     expectError(dir.write("badlight.gltf", bad), "expected point, spot or directional");
 }
 
@@ -105,7 +113,7 @@ TEST(SceneLoading, SidecarErrorsNameTheSidecar) {
         EXPECT_NE(std::string(e.what()).find("ghost"), std::string::npos) << e.what();
     }
     dir.write("side.lightwire.json", R"({"lightwire": 2})");
-    expectError(sidecar.parent_path() / "side.gltf", "version");
+    expectError(sidecar.parent_path() / "side.gltf", "version", sidecar);
 }
 
 TEST(SceneLoading, CornellHasOneDownwardSpotAndColouredWalls) {

@@ -1,0 +1,1 @@
+# tests land here with their module
