@@ -18,3 +18,4 @@ target_link_libraries(lightwire_server_core PUBLIC lightwire_raytrace lightwire_
 
 add_executable(lightwire-server main.cpp)
 target_link_libraries(lightwire-server PRIVATE lightwire_server_core CLI11::CLI11 lightwire_warnings)
+add_subdirectory(reference)

@@ -6,6 +6,9 @@
 
 namespace lw::reference {
 
+// SaveEXR reads interleaved RGB floats: glm::vec3 must be exactly three packed floats.
+static_assert(sizeof(glm::vec3) == 3 * sizeof(float));
+
 bool writeExr(const std::filesystem::path& path, const Image& image, std::string& error) {
     if (image.width <= 0 || image.height <= 0) {
         error = fmt::format("{}: cannot write an empty image", path.string());

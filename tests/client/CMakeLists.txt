@@ -7,3 +7,6 @@ target_link_libraries(gl_platform_test PRIVATE lightwire_gl OpenGL::OpenGL GTest
                       lightwire_warnings)
 add_test(NAME gl_platform_test COMMAND gl_platform_test)
 set_tests_properties(gl_platform_test PROPERTIES LABELS "gpu" TIMEOUT 120)
+
+# Every ES shader of the client validates as GLSL ES 3.00 (nothing past ES 3.0 slips in).
+lightwire_validate_shaders(TEST_NAME es3_shaders_glslang SOURCES ${LIGHTWIRE_ES3_SHADERS})
