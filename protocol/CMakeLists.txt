@@ -5,9 +5,11 @@ add_library(lightwire_protocol STATIC
   messages.cpp
   quantize.cpp
 )
+# Optional per-frame compression (kCapabilityZstd): Debian's libzstd-dev.
+find_package(zstd REQUIRED)
 target_link_libraries(lightwire_protocol
   PUBLIC lightwire_shared glm::glm
-  PRIVATE lightwire_warnings
+  PRIVATE lightwire_warnings zstd::libzstd_shared
 )
 # No fused multiply-add in float -> code arithmetic: an FMA once changed wire bytes across CPUs
 # (CONVENTIONS.md, mas-bandwidth/serialize). PRIVATE is enough because every float computation that

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cstdio>
 
+#include <zstd.h>
+
 namespace lw::protocol {
 
 namespace {
@@ -22,25 +24,71 @@ bool FrameReader::parseHeader() {
               uint32_t{header_[3]} << 24;
     const uint8_t typeByte = header_[4];
     char text[160];
-    if (length_ > kMaxFrameBytes) {
-        std::snprintf(text, sizeof text, "frame payload length %u exceeds the limit of %u bytes", length_,
-                      kMaxFrameBytes);
+    const uint32_t limit = std::min(limits_.maxPayloadBytes, kMaxFrameBytes);
+    if (length_ > limit) {
+        std::snprintf(text, sizeof text, "frame payload length %u exceeds the limit of %u bytes", length_, limit);
         fail(ErrorCode::FrameTooLarge, text);
         return false;
     }
-    if (typeByte & kFrameFlagZstd) {
+    compressed_ = (typeByte & kFrameFlagZstd) != 0;
+    if (compressed_ && !limits_.allowZstd) {
         std::snprintf(text, sizeof text,
                       "frame type byte 0x%02x has the zstd flag (bit 7) set, but compression was not negotiated",
                       typeByte);
         fail(ErrorCode::MalformedFrame, text);
         return false;
     }
-    if (!isKnownMessageType(typeByte)) {
-        std::snprintf(text, sizeof text, "unknown message type %u (expected 1..6)", typeByte);
+    const uint8_t type = typeByte & kFrameTypeMask;
+    if (!isKnownMessageType(type)) {
+        std::snprintf(text, sizeof text, "unknown message type %u (expected 1..7)", type);
         fail(ErrorCode::MalformedFrame, text);
         return false;
     }
-    type_ = static_cast<MessageType>(typeByte);
+    type_ = static_cast<MessageType>(type);
+    return true;
+}
+
+bool FrameReader::finishFrame() {
+    if (!compressed_) {
+        ready_.push_back(Frame{type_, std::move(body_)});
+        return true;
+    }
+    const uint32_t limit = std::min(limits_.maxPayloadBytes, kMaxFrameBytes);
+    const unsigned long long size = ZSTD_getFrameContentSize(body_.data(), body_.size());
+    char text[160];
+    if (size == ZSTD_CONTENTSIZE_ERROR || size == ZSTD_CONTENTSIZE_UNKNOWN) {
+        fail(ErrorCode::MalformedFrame, "zstd frame without a valid content size");
+        return false;
+    }
+    if (size > limit) {
+        std::snprintf(text, sizeof text, "zstd frame decompresses to %llu bytes, over the limit of %u", size, limit);
+        fail(ErrorCode::FrameTooLarge, text);
+        return false;
+    }
+    std::vector<uint8_t> out(static_cast<size_t>(size));
+    const size_t got = ZSTD_decompress(out.data(), out.size(), body_.data(), body_.size());
+    if (ZSTD_isError(got) || got != out.size()) {
+        std::snprintf(text, sizeof text, "zstd payload does not decompress: %s",
+                      ZSTD_isError(got) ? ZSTD_getErrorName(got) : "size differs from its header");
+        fail(ErrorCode::MalformedFrame, text);
+        return false;
+    }
+    ready_.push_back(Frame{type_, std::move(out)});
+    return true;
+}
+
+bool compressFrame(std::vector<uint8_t>& frame, size_t thresholdBytes, int level) {
+    if (frame.size() < kFrameHeaderBytes || (frame[4] & kFrameFlagZstd)) return false;
+    const size_t payload = frame.size() - kFrameHeaderBytes;
+    if (payload < thresholdBytes) return false;
+    std::vector<uint8_t> out(kFrameHeaderBytes + ZSTD_compressBound(payload));
+    const size_t n = ZSTD_compress(out.data() + kFrameHeaderBytes, out.size() - kFrameHeaderBytes, frame.data() + kFrameHeaderBytes,
+                                   payload, level);
+    if (ZSTD_isError(n) || n >= payload) return false;  // only where it pays
+    out.resize(kFrameHeaderBytes + n);
+    for (int i = 0; i < 4; ++i) out[static_cast<size_t>(i)] = static_cast<uint8_t>(n >> (8 * i));
+    out[4] = static_cast<uint8_t>(frame[4] | kFrameFlagZstd);
+    frame = std::move(out);
     return true;
 }
 
@@ -67,7 +115,7 @@ void FrameReader::feed(std::span<const uint8_t> bytes) {
             bytes = bytes.subspan(n);
         }
         if (headerHave_ == kFrameHeaderBytes && body_.size() == length_) {
-            ready_.push_back(Frame{type_, std::move(body_)});
+            if (!finishFrame()) return;
             body_ = {};
             headerHave_ = 0;
         }

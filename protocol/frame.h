@@ -2,9 +2,11 @@
 // Wire framing over TCP (DESIGN.md, "Protocol"), fixed forever:
 //   [uint32 payloadLength, little-endian][uint8 type][payload: payloadLength bytes]
 // payloadLength counts the payload only and is at most kMaxFrameBytes.
-// Type byte: bits 0..6 are the MessageType; bit 7 (kFrameFlagZstd) will mean "payload is
-// zstd-compressed" once the kCapabilityZstd negotiation exists. Until then a frame with it set is
-// rejected as malformed.
+// Type byte: bits 0..6 are the MessageType; bit 7 (kFrameFlagZstd) means "payload is one zstd frame"
+// and is only sent to a peer that announced kCapabilityZstd; a reader that did not ask for it rejects
+// it as malformed. payloadLength then counts the compressed bytes, and the decompressed payload must
+// also fit the reader's limit (its size is read from the zstd frame header before anything is
+// allocated).
 #include <array>
 #include <cstdint>
 #include <deque>
@@ -70,6 +72,20 @@ bool decode(const Frame& frame, M& out, const QuantizationContext& ctx = {}) {
     return frame.type == M::kType && decodePayload(frame.payload, out, ctx);
 }
 
+// Compresses the frame in `frame` (header + payload, as appendFrame writes it) in place when its
+// payload is at least `thresholdBytes` and compression makes it smaller; returns whether it did.
+// Small frames (acks, keep-alives, a moving light's delta) are left alone: zstd's ~10-byte header and
+// its CPU time would cost more than they save.
+constexpr size_t kDefaultZstdThresholdBytes = 512;
+bool compressFrame(std::vector<uint8_t>& frame, size_t thresholdBytes = kDefaultZstdThresholdBytes, int level = 1);
+
+struct FrameReaderLimits {
+    // The largest payload accepted; a server reading clients uses far less than kMaxFrameBytes (a
+    // client only ever sends Hello, Ack and KeepAlive, each under 400 bytes).
+    uint32_t maxPayloadBytes = kMaxFrameBytes;
+    bool allowZstd = false;  // accept kFrameFlagZstd (only after announcing kCapabilityZstd)
+};
+
 // Splits a byte stream into frames. Headers are checked as soon as their 5 bytes arrive, so an
 // oversized length, an unknown type or the compression bit is an error before any body is buffered.
 // The partial frame it holds is at most kFrameHeaderBytes + kMaxFrameBytes, and its buffer only grows as
@@ -80,6 +96,10 @@ bool decode(const Frame& frame, M& out, const QuantizationContext& ctx = {}) {
 class FrameReader {
 public:
     enum class Status { NeedMore, Frame, Error };
+
+    FrameReader() = default;
+    explicit FrameReader(FrameReaderLimits limits) : limits_(limits) {}
+    void setLimits(FrameReaderLimits limits) { limits_ = limits; }
 
     void feed(std::span<const uint8_t> bytes);
     Status next(Frame& out);
@@ -93,6 +113,10 @@ public:
 private:
     void fail(ErrorCode code, std::string text);
     bool parseHeader();
+    bool finishFrame();
+
+    FrameReaderLimits limits_;
+    bool compressed_ = false;
 
     std::array<uint8_t, kFrameHeaderBytes> header_{};
     size_t headerHave_ = 0;

@@ -16,12 +16,13 @@ const char* toString(MessageType type) {
         case MessageType::Ack: return "Ack";
         case MessageType::KeepAlive: return "KeepAlive";
         case MessageType::Error: return "Error";
+        case MessageType::LightUpdatePart: return "LightUpdatePart";
     }
     return "unknown";
 }
 
 bool isKnownMessageType(uint8_t type) {
-    return type >= static_cast<uint8_t>(MessageType::Hello) && type <= static_cast<uint8_t>(MessageType::Error);
+    return type >= static_cast<uint8_t>(MessageType::Hello) && type <= static_cast<uint8_t>(MessageType::LightUpdatePart);
 }
 
 const char* toString(ErrorCode code) {
@@ -37,6 +38,7 @@ const char* toString(ErrorCode code) {
         case ErrorCode::SlowClient: return "client too slow";
         case ErrorCode::ServerShutdown: return "server shutting down";
         case ErrorCode::Internal: return "internal error";
+        case ErrorCode::Timeout: return "timed out";
     }
     return "unknown";
 }
@@ -133,13 +135,34 @@ uint8_t fieldsUsedBy(LightType type) {
 
 namespace {
 
-constexpr uint8_t kKnownMaskBits = kAllFields | FieldRemoved;
+constexpr uint8_t kKnownMaskBits = kAllFields | FieldPositionDelta | FieldRemoved;
 // Smallest delta a reader can meet: 1 id bit (dense) + 8 mask bits. Bounds the count before allocating.
 constexpr size_t kMinLightDeltaBits = 9;
 
 bool isValidMask(uint32_t mask) {
     if ((mask & ~uint32_t{kKnownMaskBits}) != 0) return false;
     if ((mask & FieldRemoved) != 0 && mask != FieldRemoved) return false;
+    if ((mask & FieldPosition) && (mask & FieldPositionDelta)) return false;
+    return true;
+}
+
+uint32_t zigzag16(int16_t v) { return (static_cast<uint32_t>(static_cast<uint16_t>(v)) << 1 & 0xffffu) ^ (v < 0 ? 0xffffu : 0u); }
+int16_t unzigzag16(uint32_t z) { return static_cast<int16_t>(static_cast<uint16_t>((z >> 1) ^ (0u - (z & 1u)))); }
+// Smallest class c in [0, 3] whose 4 (c + 1) bits hold z.
+uint32_t deltaClass(uint32_t z) { return z < 16u ? 0u : z < 256u ? 1u : z < 4096u ? 2u : 3u; }
+
+template <class Stream>
+bool serializePositionDelta(Stream& stream, PositionCodeDelta& delta) {
+    for (int axis = 0; axis < 3; ++axis) {
+        uint32_t z = zigzag16(delta[axis]);
+        uint32_t cls = deltaClass(z);
+        LW_SERIALIZE_CHECK(stream.serializeBits(cls, 2));
+        LW_SERIALIZE_CHECK(stream.serializeBits(z, 4 * static_cast<int>(cls + 1)));
+        if constexpr (Stream::isReading) {
+            if (deltaClass(z) != cls) return false;  // not the shortest class: one encoding per value
+            delta[axis] = unzigzag16(z);
+        }
+    }
     return true;
 }
 
@@ -235,7 +258,16 @@ bool serializeDelta(Stream& stream, LightDelta& delta, bool first, uint32_t prev
         delta.value = lw::Light{};
         delta.value.id = delta.id;
     }
-    return serializeLightFields(stream, mask, delta.value, ctx);
+    LW_SERIALIZE_CHECK(serializeLightFields(stream, mask, delta.value, ctx));
+    if (mask & FieldPositionDelta) {
+        if constexpr (Stream::isReading) {
+            LW_SERIALIZE_CHECK(serializePositionDelta(stream, delta.positionDelta));
+        } else {
+            PositionCodeDelta copy = delta.positionDelta;
+            LW_SERIALIZE_CHECK(serializePositionDelta(stream, copy));
+        }
+    }
+    return true;
 }
 
 }  // namespace
@@ -281,6 +313,66 @@ bool LightUpdate::serialize(Stream& stream, const QuantizationContext& ctx) {
         }
     }
     return true;
+}
+
+template <class Stream>
+bool LightUpdatePart::serialize(Stream& stream, const QuantizationContext& ctx) {
+    uint64_t p = part, n = partCount;
+    LW_SERIALIZE_CHECK(stream.serializeVarint(p));
+    LW_SERIALIZE_CHECK(stream.serializeVarint(n));
+    if (n < 1 || n > kMaxUpdateParts || p >= n) return false;
+    if constexpr (Stream::isReading) part = static_cast<uint32_t>(p), partCount = static_cast<uint32_t>(n);
+    return update.serialize(stream, ctx);
+}
+
+size_t safeDeltasPerPart() {
+    // 200 bits cover the part and update headers (4 varints of 64 bits at most are 320: keep margin).
+    return (size_t{kMaxFrameBytes} * 8 - 512) / kMaxLightDeltaBits;
+}
+
+std::vector<LightUpdatePart> splitUpdate(LightUpdate update, size_t maxDeltasPerPart) {
+    std::sort(update.deltas.begin(), update.deltas.end(), [](const LightDelta& a, const LightDelta& b) { return a.id < b.id; });
+    maxDeltasPerPart = std::max<size_t>(maxDeltasPerPart, 1);
+    const size_t parts = std::max<size_t>(1, (update.deltas.size() + maxDeltasPerPart - 1) / maxDeltasPerPart);
+    std::vector<LightUpdatePart> out(parts);
+    for (size_t i = 0; i < parts; ++i) {
+        out[i].part = static_cast<uint32_t>(i);
+        out[i].partCount = static_cast<uint32_t>(parts);
+        out[i].update.baseVersion = update.baseVersion;
+        out[i].update.version = update.version;
+        const size_t begin = i * maxDeltasPerPart, end = std::min(update.deltas.size(), begin + maxDeltasPerPart);
+        out[i].update.deltas.assign(update.deltas.begin() + static_cast<std::ptrdiff_t>(begin),
+                                    update.deltas.begin() + static_cast<std::ptrdiff_t>(end));
+    }
+    return out;
+}
+
+PositionCodeDelta positionCodeDelta(PositionCode from, PositionCode to) {
+    // Modulo 2^16: every pair of codes has a delta in int16, and applying it wraps back exactly.
+    return {static_cast<int16_t>(static_cast<uint16_t>(to.x - from.x)), static_cast<int16_t>(static_cast<uint16_t>(to.y - from.y)),
+            static_cast<int16_t>(static_cast<uint16_t>(to.z - from.z))};
+}
+
+PositionCode applyPositionCodeDelta(PositionCode from, const PositionCodeDelta& d) {
+    return {static_cast<uint16_t>(from.x + static_cast<uint16_t>(d[0])), static_cast<uint16_t>(from.y + static_cast<uint16_t>(d[1])),
+            static_cast<uint16_t>(from.z + static_cast<uint16_t>(d[2]))};
+}
+
+int positionDeltaBits(const PositionCodeDelta& delta) {
+    int bits = 0;
+    for (int16_t v : delta) bits += 2 + 4 * static_cast<int>(deltaClass(zigzag16(v)) + 1);
+    return bits;
+}
+
+lw::Light applyDelta(const lw::Light& old, const LightDelta& delta, const QuantizationContext& ctx) {
+    lw::Light light = applyDelta(old, delta);
+    if ((delta.mask & FieldPositionDelta) && !(delta.mask & FieldRemoved)) {
+        // The receiver's position is a decoded code, and decode -> encode is exact (quantize_test), so
+        // the code the sender's delta starts from is recovered without storing codes.
+        const PositionCode from = encodePosition(old.position, ctx.sceneBounds);
+        light.position = decodePosition(applyPositionCodeDelta(from, delta.positionDelta), ctx.sceneBounds);
+    }
+    return light;
 }
 
 lw::Light applyDelta(const lw::Light& old, const LightDelta& delta) {
@@ -338,6 +430,7 @@ LW_INSTANTIATE_SERIALIZE(ErrorMessage)
 LW_INSTANTIATE_SERIALIZE(Ack)
 LW_INSTANTIATE_SERIALIZE(KeepAlive)
 LW_INSTANTIATE_SERIALIZE(LightUpdate)
+LW_INSTANTIATE_SERIALIZE(LightUpdatePart)
 
 #undef LW_INSTANTIATE_SERIALIZE
 

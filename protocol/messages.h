@@ -6,6 +6,7 @@
 // Compatibility rules, forever: the frame header (frame.h), Hello's first 48 bits (magic, version) and
 // the ErrorMessage layout never change, so any two versions can say "version mismatch" to each other.
 // Everything else may change with kProtocolVersion.
+#include <array>
 #include <cstdint>
 #include <span>
 #include <string>
@@ -25,9 +26,22 @@ constexpr uint32_t kMaxAuthTokenLength = 256;
 constexpr uint32_t kMaxClientNameLength = 64;
 constexpr uint32_t kMaxServerNameLength = 64;
 constexpr uint32_t kMaxErrorTextLength = 512;
-constexpr uint32_t kCapabilityZstd = 1u << 0;
+// Hello.capabilities: what this client can decode beyond version 1's base format. A server uses a
+// feature only for clients that announce it, so adding one never changes existing golden bytes.
+constexpr uint32_t kCapabilityZstd = 1u << 0;           // frames may carry kFrameFlagZstd (frame.h)
+constexpr uint32_t kCapabilityPositionDelta = 1u << 1;  // deltas may carry FieldPositionDelta
+constexpr uint32_t kCapabilityMultipart = 1u << 2;      // updates may come as LightUpdatePart frames
+constexpr uint32_t kKnownCapabilities = kCapabilityZstd | kCapabilityPositionDelta | kCapabilityMultipart;
 
-enum class MessageType : uint8_t { Hello = 1, Welcome = 2, LightUpdate = 3, Ack = 4, KeepAlive = 5, Error = 6 };
+enum class MessageType : uint8_t {
+    Hello = 1,
+    Welcome = 2,
+    LightUpdate = 3,
+    Ack = 4,
+    KeepAlive = 5,
+    Error = 6,
+    LightUpdatePart = 7,  // kCapabilityMultipart: one part of an update too large for one frame
+};
 const char* toString(MessageType type);
 bool isKnownMessageType(uint8_t type);
 
@@ -43,6 +57,7 @@ enum class ErrorCode : uint16_t {
     SlowClient = 8,
     ServerShutdown = 9,
     Internal = 10,
+    Timeout = 11,  // the peer sent nothing for too long (half-open connection)
 };
 const char* toString(ErrorCode code);  // "unknown" for codes a newer peer may send
 
@@ -123,6 +138,9 @@ enum FieldMask : uint8_t {
     FieldIntensity = 8,
     FieldRange = 16,
     FieldCone = 32,  // cosInner and cosOuter together
+    // kCapabilityPositionDelta: the position as a change of the 16-bit codes from the position the
+    // receiver holds (never together with FieldPosition). A small motion costs ~18 bits, not 48.
+    FieldPositionDelta = 64,
     FieldRemoved = 128,  // alone: the light is gone; no other bit may be set with it
 };
 constexpr uint8_t kAllFields = FieldType | FieldPosition | FieldDirection | FieldIntensity | FieldRange | FieldCone;
@@ -138,18 +156,31 @@ uint8_t fieldsUsedBy(LightType type);
 //   intensity 32 bits                RGB9E5, <= rgb9e5MaxAbsError (0.2 % of the brightest channel)
 //   range     16 bits                log in [1e-4, 1e6] m, relative error <= kRangeMaxRelativeError
 //   cone      2 x 14 bits            cosInner, cosOuter in [-1, 1] at 1/4096
+//   position delta  3 x (2 + 4..16)  per axis a 2-bit class c, then zigzag(d) in 4 (c + 1) bits, d the
+//                                    change of that axis's position code modulo 2^16 as int16; c is the
+//                                    smallest class that holds the value (a reader rejects any other),
+//                                    so each delta has one encoding. The result is exact: the receiver
+//                                    lands on the very code the sender holds.
 constexpr int kDirectionBitsPerAxis = 12;
+
+// Position code change per axis (new - old modulo 2^16, as int16); meaningful with FieldPositionDelta.
+using PositionCodeDelta = std::array<int16_t, 3>;
+PositionCodeDelta positionCodeDelta(PositionCode from, PositionCode to);
+PositionCode applyPositionCodeDelta(PositionCode from, const PositionCodeDelta& delta);
+int positionDeltaBits(const PositionCodeDelta& delta);  // on the wire
 
 struct LightDelta {
     uint32_t id = 0;
     uint8_t mask = 0;  // FieldMask bits
     lw::Light value;   // only the masked fields are meaningful and serialized; value.id == id
+    PositionCodeDelta positionDelta{};  // with FieldPositionDelta only
 };
 
 // A full VPL record (type, position, direction, intensity, range) with a dense id is 131 bits.
 // The worst-case delta (sparse 32-bit id gap, every field) is kMaxLightDeltaBits; a server splitting a
 // large snapshot can fit (kMaxFrameBytes * 8 - 200) / kMaxLightDeltaBits deltas in one frame safely.
-constexpr int kMaxLightDeltaBits = 1 + 40 + 8 + 2 + 48 + 24 + 32 + 16 + 28;
+// (FieldPositionDelta, at most 54 bits, replaces the 48-bit position: the bound grows by 6 bits.)
+constexpr int kMaxLightDeltaBits = 1 + 40 + 8 + 2 + 54 + 24 + 32 + 16 + 28;
 // A reader rejects a count above this, or above what the remaining bits could hold, before allocating.
 constexpr uint64_t kMaxDeltasPerUpdate = 1u << 20;
 
@@ -166,9 +197,31 @@ struct LightUpdate {
     bool serialize(Stream& stream, const QuantizationContext& ctx);
 };
 
+// One part of an update that does not fit one frame (kMaxFrameBytes), e.g. a 1M-light snapshot. All
+// parts of an update carry the same versions, parts 0..partCount-1 are sent in order, each holds a
+// run of the update's deltas in id order (gap coding restarts in each part), and a receiver applies
+// the update only when the last part arrived, so it never shows half a snapshot. Acked once, as a whole.
+constexpr uint32_t kMaxUpdateParts = 1024;  // 4 GiB of deltas; a reader rejects more
+struct LightUpdatePart {
+    static constexpr MessageType kType = MessageType::LightUpdatePart;
+    uint32_t part = 0;       // < partCount
+    uint32_t partCount = 1;  // in [1, kMaxUpdateParts]
+    LightUpdate update;      // this part's deltas, with the whole update's versions
+
+    template <class Stream>
+    bool serialize(Stream& stream, const QuantizationContext& ctx);
+};
+
+// Splits `update` into parts of at most `maxDeltasPerPart` deltas each (sorted by id first).
+std::vector<LightUpdatePart> splitUpdate(LightUpdate update, size_t maxDeltasPerPart);
+// Deltas per part that always fit kMaxFrameBytes, whatever the fields (kMaxLightDeltaBits per delta).
+size_t safeDeltasPerPart();
+
 // The light after applying `delta`: only the masked fields change; FieldRemoved changes nothing (the
-// caller erases the light). Result id is delta.id.
+// caller erases the light). Result id is delta.id. FieldPositionDelta needs the bounds the position
+// codes live in: use the overload with the context (the two-argument one leaves the position alone).
 lw::Light applyDelta(const lw::Light& old, const LightDelta& delta);
+lw::Light applyDelta(const lw::Light& old, const LightDelta& delta, const QuantizationContext& ctx);
 
 // The fields whose *quantised* values differ between a and b, so a wobble below the resolution sends
 // nothing. Never sets FieldRemoved. Compare the light the receiver was last sent with the new one.

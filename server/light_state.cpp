@@ -1,22 +1,34 @@
 #include "server/light_state.h"
 
+#include <algorithm>
 #include <unordered_set>
+
+#include "protocol/frame.h"
 
 namespace lw {
 namespace {
 
 constexpr uint8_t kFieldBits[] = {protocol::FieldType, protocol::FieldPosition, protocol::FieldDirection,
                                   protocol::FieldIntensity, protocol::FieldRange, protocol::FieldCone};
-constexpr uint8_t kAllFields = protocol::FieldType | protocol::FieldPosition | protocol::FieldDirection |
-                               protocol::FieldIntensity | protocol::FieldRange | protocol::FieldCone;
+constexpr int kPositionField = 1;
+constexpr int kAbsolutePositionBits = 48;
+// A handful of distinct (base version, encoding) pairs are live at once: clients that keep up sit
+// one version behind; a few slow ones further. More than this and the oldest entry goes.
+constexpr size_t kMaxCachedUpdates = 16;
 
 }  // namespace
+
+UpdateEncoding encodingFor(uint32_t capabilities) {
+    return {(capabilities & protocol::kCapabilityPositionDelta) != 0, (capabilities & protocol::kCapabilityMultipart) != 0,
+            (capabilities & protocol::kCapabilityZstd) != 0};
+}
 
 size_t LightState::replace(const std::vector<Light>& lights) {
     const uint64_t next = version_ + 1;
     size_t changes = 0;
     std::unordered_set<uint32_t> present;
     present.reserve(lights.size());
+    const auto& bounds = quantization_.sceneBounds;
     for (const Light& incoming : lights) {
         present.insert(incoming.id);
         const Light q = protocol::quantized(incoming, quantization_);
@@ -26,6 +38,8 @@ size_t LightState::replace(const std::vector<Light>& lights) {
             e.light = q;
             e.fieldVersion.fill(next);
             e.createdVersion = e.changedVersion = next;
+            e.positionCode = protocol::encodePosition(q.position, bounds);
+            e.previousPositionVersion = kNoVersion;
             e.removed = false;
             ++liveCount_;
             ++changes;
@@ -33,6 +47,14 @@ size_t LightState::replace(const std::vector<Light>& lights) {
         }
         const uint8_t mask = protocol::diffMask(e.light, q, quantization_);
         if (mask == 0) continue;
+        if (mask & protocol::FieldPosition) {
+            // Receivers recover the old code by re-encoding the position they decoded; offer the
+            // delta only where that round trip is exact (always, unless bounds are absurdly offset).
+            const bool exact = protocol::encodePosition(protocol::decodePosition(e.positionCode, bounds), bounds) == e.positionCode;
+            e.previousPositionCode = e.positionCode;
+            e.previousPositionVersion = exact ? e.fieldVersion[kPositionField] : kNoVersion;
+            e.positionCode = protocol::encodePosition(q.position, bounds);
+        }
         for (int f = 0; f < kFieldCount; ++f)
             if (mask & kFieldBits[f]) e.fieldVersion[f] = next;
         e.light = q;
@@ -51,26 +73,142 @@ size_t LightState::replace(const std::vector<Light>& lights) {
     return changes;
 }
 
-protocol::LightUpdate LightState::changesSince(uint64_t baseVersion) const {
+protocol::LightDelta LightState::deltaFor(uint32_t id, const Entry& e, uint64_t baseVersion, bool positionDelta) const {
+    protocol::LightDelta d;
+    d.id = id;
+    d.value = e.light;
+    if (baseVersion == 0 || e.createdVersion > baseVersion) {
+        d.mask = protocol::kAllFields;
+        return d;
+    }
+    d.mask = 0;
+    for (int f = 0; f < kFieldCount; ++f)
+        if (e.fieldVersion[f] > baseVersion) d.mask |= kFieldBits[f];
+    // The client holds the previous code when it acknowledged a version at or after the one that
+    // set it (and before the move, which the mask already says).
+    if (positionDelta && (d.mask & protocol::FieldPosition) && e.previousPositionVersion != kNoVersion &&
+        baseVersion >= e.previousPositionVersion) {
+        const auto delta = protocol::positionCodeDelta(e.previousPositionCode, e.positionCode);
+        if (protocol::positionDeltaBits(delta) < kAbsolutePositionBits) {
+            d.mask = static_cast<uint8_t>((d.mask & ~protocol::FieldPosition) | protocol::FieldPositionDelta);
+            d.positionDelta = delta;
+        }
+    }
+    return d;
+}
+
+protocol::LightUpdate LightState::changesSince(uint64_t baseVersion, bool positionDelta) const {
     protocol::LightUpdate update;
     update.baseVersion = baseVersion;
     update.version = version_;
     for (const auto& [id, e] : entries_) {
         if (e.changedVersion <= baseVersion) continue;
-        protocol::LightDelta d;
-        d.id = id;
-        d.value = e.light;
         if (e.removed) {
             if (e.createdVersion > baseVersion) continue;  // born and gone since the client looked
+            protocol::LightDelta d;
+            d.id = id;
+            d.value = e.light;
             d.mask = protocol::FieldRemoved;
-        } else if (baseVersion == 0 || e.createdVersion > baseVersion) {
-            d.mask = kAllFields;
-        } else {
-            d.mask = 0;
-            for (int f = 0; f < kFieldCount; ++f)
-                if (e.fieldVersion[f] > baseVersion) d.mask |= kFieldBits[f];
+            update.deltas.push_back(d);
+            continue;
         }
-        update.deltas.push_back(d);
+        update.deltas.push_back(deltaFor(id, e, baseVersion, positionDelta));
+    }
+    return update;
+}
+
+std::shared_ptr<const EncodedUpdate> LightState::encode(protocol::LightUpdate update, UpdateEncoding encoding) const {
+    auto out = std::make_shared<EncodedUpdate>();
+    out->baseVersion = update.baseVersion;
+    out->version = update.version;
+    out->deltaCount = update.deltas.size();
+    auto add = [&](std::vector<uint8_t> frame) {
+        if (encoding.zstd) protocol::compressFrame(frame);
+        out->bytes += frame.size();
+        out->frames.push_back(std::make_shared<const std::vector<uint8_t>>(std::move(frame)));
+    };
+    std::vector<uint8_t> whole = protocol::encodeFrame(update, quantization_);
+    if (!whole.empty()) {
+        add(std::move(whole));
+        return out;
+    }
+    // Over one frame (kMaxFrameBytes): parts, or nothing for a client that cannot take them.
+    if (!encoding.multipart) return nullptr;
+    for (const auto& part : protocol::splitUpdate(std::move(update), protocol::safeDeltasPerPart())) {
+        std::vector<uint8_t> frame = protocol::encodeFrame(part, quantization_);
+        if (frame.empty()) return nullptr;
+        add(std::move(frame));
+    }
+    return out;
+}
+
+std::shared_ptr<const EncodedUpdate> LightState::encodedChangesSince(uint64_t baseVersion, UpdateEncoding encoding) const {
+    if (cacheVersion_ != version_) {
+        cache_.clear();
+        cacheVersion_ = version_;
+    }
+    const CacheKey key{baseVersion, encoding};
+    for (const auto& [k, v] : cache_)
+        if (k == key) return v;
+    auto encoded = encode(changesSince(baseVersion, encoding.positionDelta), encoding);
+    if (cache_.size() >= kMaxCachedUpdates) cache_.erase(cache_.begin());
+    cache_.emplace_back(key, encoded);
+    return encoded;
+}
+
+std::vector<uint32_t> LightState::mostImportant(size_t budget) const {
+    if (rankingVersion_ != version_) {
+        std::vector<std::pair<float, uint32_t>> scored;
+        scored.reserve(liveCount_);
+        for (const auto& [id, e] : entries_) {
+            if (e.removed) continue;
+            const Light& l = e.light;
+            const float luminance = 0.2126f * l.intensity.r + 0.7152f * l.intensity.g + 0.0722f * l.intensity.b;
+            // Primary lights always come first: they carry the direct light, a VPL only a share of a bounce.
+            const float score = l.type == LightType::Vpl ? luminance * l.rangeMeters * l.rangeMeters : INFINITY;
+            scored.emplace_back(score, id);
+        }
+        std::sort(scored.begin(), scored.end(), [](const auto& a, const auto& b) { return a.first > b.first || (a.first == b.first && a.second < b.second); });
+        ranking_.clear();
+        for (const auto& [score, id] : scored) ranking_.push_back(id);
+        rankingVersion_ = version_;
+    }
+    std::vector<uint32_t> ids(ranking_.begin(), ranking_.begin() + static_cast<std::ptrdiff_t>(std::min(budget, ranking_.size())));
+    std::sort(ids.begin(), ids.end());
+    return ids;
+}
+
+protocol::LightUpdate LightState::changesForSubset(uint64_t baseVersion, const std::vector<uint32_t>& held, const std::vector<uint32_t>& wanted,
+                                                   bool positionDelta) const {
+    protocol::LightUpdate update;
+    update.baseVersion = baseVersion;
+    update.version = version_;
+    // Both lists are sorted: one merge walk.
+    size_t h = 0, w = 0;
+    while (h < held.size() || w < wanted.size()) {
+        const bool takeHeld = w == wanted.size() || (h < held.size() && held[h] < wanted[w]);
+        const bool takeWanted = h == held.size() || (w < wanted.size() && wanted[w] < held[h]);
+        if (takeHeld) {  // held, no longer wanted
+            protocol::LightDelta d;
+            d.id = held[h++];
+            d.value.id = d.id;
+            d.mask = protocol::FieldRemoved;
+            update.deltas.push_back(d);
+            continue;
+        }
+        const uint32_t id = wanted[w];
+        const auto it = entries_.find(id);
+        const bool have = !takeWanted;  // both lists hold it
+        if (have) ++h;
+        ++w;
+        if (it == entries_.end() || it->second.removed) continue;  // mostImportant only returns live ids
+        const Entry& e = it->second;
+        if (!have) {
+            protocol::LightDelta d = deltaFor(id, e, 0, false);
+            update.deltas.push_back(d);
+        } else if (e.changedVersion > baseVersion) {
+            update.deltas.push_back(deltaFor(id, e, baseVersion, positionDelta));
+        }
     }
     return update;
 }
@@ -80,6 +218,14 @@ void LightState::pruneRemovedBefore(uint64_t oldestAckedVersion) {
         if (it->second.removed && it->second.changedVersion <= oldestAckedVersion) it = entries_.erase(it);
         else ++it;
     }
+}
+
+size_t LightState::memoryEstimateBytes() const {
+    // A std::map node is the entry plus three pointers and a colour word.
+    size_t bytes = entries_.size() * (sizeof(Entry) + sizeof(uint32_t) + 4 * sizeof(void*)) + ranking_.capacity() * sizeof(uint32_t);
+    for (const auto& [key, update] : cache_)
+        if (update) bytes += update->bytes + sizeof(EncodedUpdate);
+    return bytes;
 }
 
 }  // namespace lw

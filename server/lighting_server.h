@@ -24,7 +24,10 @@ struct ServerTotals {
     uint64_t clientsAccepted = 0;
     uint64_t clientsRejected = 0;
     uint64_t bytesSent = 0;  // of sessions that have ended, plus live ones at the time of asking
+    uint64_t lightBytesSent = 0;
     uint64_t updatesSent = 0;
+    uint64_t bytesReceived = 0;
+    uint64_t clientsDropped = 0;  // sessions closed by an error (either side), not a clean disconnect
 };
 
 class LightingServer {
@@ -39,6 +42,8 @@ public:
     void lightsChanged();
     // The oldest version any streaming client has acknowledged (for pruning removed lights).
     uint64_t oldestAckedVersion() const;
+    // Sum of the sessions' own memory (LightState holds the shared part).
+    size_t sessionMemoryBytes() const;
     void stop();
 
 private:
@@ -46,6 +51,7 @@ private:
 
     asio::io_context& io_;
     asio::ip::tcp::acceptor acceptor_;
+    asio::steady_timer acceptRetry_;
     ListenOptions listen_;
     SessionLimits limits_;
     const LightState& state_;

@@ -4,7 +4,17 @@
 
 namespace lw {
 
-bool LightTable::apply(const protocol::LightUpdate& update, std::string& error) {
+bool LightTable::apply(const protocol::LightUpdate& update, std::string& error) { return apply(update, {}, error); }
+
+std::vector<Light> LightTable::lights() const {
+    std::lock_guard lock(mutex_);
+    std::vector<Light> out;
+    out.reserve(lights_.size());
+    for (const auto& [id, light] : lights_) out.push_back(light);
+    return out;
+}
+
+bool LightTable::apply(const protocol::LightUpdate& update, const protocol::QuantizationContext& quantization, std::string& error) {
     std::lock_guard lock(mutex_);
     if (update.baseVersion != 0 && update.baseVersion != version_) {
         error = fmt::format("update applies to version {}, but this client holds version {}", update.baseVersion, version_);
@@ -16,6 +26,10 @@ bool LightTable::apply(const protocol::LightUpdate& update, std::string& error) 
             error = fmt::format("update removes light {}, which this client does not have", d.id);
             return false;
         }
+        if ((d.mask & protocol::FieldPositionDelta) && (update.baseVersion == 0 || !lights_.count(d.id))) {
+            error = fmt::format("update moves light {} relative to a position this client does not have", d.id);
+            return false;
+        }
     }
     if (update.baseVersion == 0) lights_.clear();
     for (const auto& d : update.deltas) {
@@ -24,7 +38,7 @@ bool LightTable::apply(const protocol::LightUpdate& update, std::string& error) 
             continue;
         }
         auto [it, inserted] = lights_.try_emplace(d.id);
-        it->second = protocol::applyDelta(it->second, d);
+        it->second = protocol::applyDelta(it->second, d, quantization);
     }
     version_ = update.version;
     ++generation_;

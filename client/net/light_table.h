@@ -17,7 +17,11 @@ class LightTable {
 public:
     // Applies `update` on top of the current version. Returns false (changing nothing) when it does
     // not apply: a delta against a version this table does not hold, or a malformed delta.
+    // `quantization` is the Welcome's: FieldPositionDelta moves a position code, which lives in its bounds.
     bool apply(const protocol::LightUpdate& update, std::string& error);
+    bool apply(const protocol::LightUpdate& update, const protocol::QuantizationContext& quantization, std::string& error);
+    // Every light, sorted by id (for tests and tools).
+    std::vector<Light> lights() const;
 
     // Copies the lights into `out` when they changed since `seenGeneration`; returns whether it did.
     bool snapshotIfChanged(uint64_t& seenGeneration, std::vector<Light>& out) const;

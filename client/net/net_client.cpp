@@ -44,11 +44,20 @@ struct NetClient::Impl {
     NetStats stats;
     std::string error;
 
+    // Parts of a multipart update received so far (kCapabilityMultipart); applied when complete.
+    protocol::LightUpdate partial;
+    uint32_t partsHave = 0, partsTotal = 0;
+    std::chrono::steady_clock::time_point lastReceive;
+
     void setState(LinkState s) {
+        LinkState was;
         {
             std::lock_guard lock(mutex);
+            was = state;
             state = s;
         }
+        // The connection state is what a user of a headless client sees of the link (DESIGN.md).
+        if (was != s) log::info("link {}:{}: {} -> {}", options.host, options.port, toString(was), toString(s));
         changed.notify_all();
     }
     void setError(std::string e) {
@@ -58,8 +67,10 @@ struct NetClient::Impl {
 
     void connect() {
         setState(LinkState::Connecting);
-        reader = protocol::FrameReader();
+        reader = protocol::FrameReader(protocol::FrameReaderLimits{protocol::kMaxFrameBytes, (options.capabilities & protocol::kCapabilityZstd) != 0});
         writes.clear();
+        partial = {};
+        partsHave = partsTotal = 0;
         asio::error_code ec;
         const auto address = asio::ip::make_address(options.host, ec);
         if (ec) {
@@ -81,6 +92,8 @@ struct NetClient::Impl {
             hello.bandwidthBytesPerSecond = options.bandwidthBytesPerSecond;
             hello.authToken = options.authToken;
             hello.clientName = options.clientName;
+            hello.capabilities = options.capabilities;
+            lastReceive = std::chrono::steady_clock::now();
             send(hello);
             read();
             armKeepAlive();
@@ -106,6 +119,10 @@ struct NetClient::Impl {
         keepAlive.expires_after(std::chrono::seconds(1));
         keepAlive.async_wait([this](const asio::error_code& e) {
             if (e || !socket.is_open()) return;
+            const auto silent = std::chrono::steady_clock::now() - lastReceive;
+            if (silent >= options.serverSilenceTimeout)
+                return lost(fmt::format("nothing from {}:{} for {} ms", options.host, options.port,
+                                        std::chrono::duration_cast<std::chrono::milliseconds>(silent).count()));
             send(protocol::KeepAlive{0});
             armKeepAlive();
         });
@@ -118,6 +135,7 @@ struct NetClient::Impl {
                 std::lock_guard lock(mutex);
                 stats.bytesReceived += n;
             }
+            lastReceive = std::chrono::steady_clock::now();
             reader.feed(std::span<const uint8_t>(buffer.data(), n));
             protocol::Frame frame;
             for (;;) {
@@ -153,17 +171,32 @@ struct NetClient::Impl {
             }
             case protocol::MessageType::LightUpdate: {
                 protocol::LightUpdate u;
-                if (state != LinkState::Streaming || !protocol::decode(frame, u, quantization)) return lost("malformed LightUpdate"), false;
-                std::string why;
-                if (!table.apply(u, why)) return lost(fmt::format("cannot apply update: {}", why)), false;
-                {
-                    std::lock_guard lock(mutex);
-                    stats.updatesApplied++;
-                    stats.lightsReceived += u.deltas.size();
+                if (state != LinkState::Streaming || partsTotal != 0 || !protocol::decode(frame, u, quantization))
+                    return lost("malformed LightUpdate"), false;
+                countLightBytes(frame);
+                return applyAndAck(u);
+            }
+            case protocol::MessageType::LightUpdatePart: {
+                protocol::LightUpdatePart p;
+                if (state != LinkState::Streaming || !protocol::decode(frame, p, quantization)) return lost("malformed LightUpdatePart"), false;
+                countLightBytes(frame);
+                // Parts arrive in order, all with the versions of part 0; anything else is a broken server.
+                if (p.part != partsHave || (partsHave > 0 && (p.partCount != partsTotal || p.update.baseVersion != partial.baseVersion ||
+                                                              p.update.version != partial.version)))
+                    return lost(fmt::format("part {} of {} out of sequence", p.part, p.partCount)), false;
+                if (partsHave == 0) {
+                    partial = std::move(p.update);
+                    partsTotal = p.partCount;
+                } else {
+                    if (!partial.deltas.empty() && !p.update.deltas.empty() && p.update.deltas.front().id <= partial.deltas.back().id)
+                        return lost("parts overlap"), false;
+                    partial.deltas.insert(partial.deltas.end(), p.update.deltas.begin(), p.update.deltas.end());
                 }
-                changed.notify_all();
-                send(protocol::Ack{u.version});
-                return true;
+                if (++partsHave < partsTotal) return true;
+                protocol::LightUpdate whole = std::move(partial);
+                partial = {};
+                partsHave = partsTotal = 0;
+                return applyAndAck(whole);
             }
             case protocol::MessageType::KeepAlive: return true;
             case protocol::MessageType::Error: {
@@ -176,6 +209,24 @@ struct NetClient::Impl {
             }
             default: return lost(fmt::format("unexpected frame type {}", static_cast<int>(frame.type))), false;
         }
+    }
+
+    void countLightBytes(const protocol::Frame& frame) {
+        std::lock_guard lock(mutex);
+        stats.lightBytesReceived += protocol::kFrameHeaderBytes + frame.payload.size();
+    }
+
+    bool applyAndAck(const protocol::LightUpdate& u) {
+        std::string why;
+        if (!table.apply(u, quantization, why)) return lost(fmt::format("cannot apply update: {}", why)), false;
+        {
+            std::lock_guard lock(mutex);
+            stats.updatesApplied++;
+            stats.lightsReceived += u.deltas.size();
+        }
+        changed.notify_all();
+        send(protocol::Ack{u.version});
+        return true;
     }
 
     // The connection is gone but may come back: keep the lights, retry after a growing pause.

@@ -34,6 +34,11 @@ struct NetClientOptions {
     std::chrono::milliseconds minBackoff{100};
     std::chrono::milliseconds maxBackoff{5000};
     bool reconnect = true;
+    // Features announced in Hello (protocol/messages.h); tests clear bits to play an older client.
+    uint32_t capabilities = protocol::kKnownCapabilities;
+    // A server sends a keep-alive each second; this long without a byte means the link is dead
+    // even if TCP has not noticed (half-open), so reconnect.
+    std::chrono::milliseconds serverSilenceTimeout{5000};
 };
 
 struct NetStats {
@@ -41,6 +46,7 @@ struct NetStats {
     uint64_t updatesApplied = 0;
     uint64_t lightsReceived = 0;  // deltas, summed over updates
     uint64_t connects = 0;
+    uint64_t lightBytesReceived = 0;  // LightUpdate / LightUpdatePart frames, headers included
 };
 
 class NetClient {

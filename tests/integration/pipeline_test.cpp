@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -184,6 +185,43 @@ TEST(PipelineFaults, ClientWithoutServerSaysWhichPeerFailed) {
                                          std::chrono::seconds(60));
     EXPECT_EQ(r.exitCode, 3) << r.output;
     EXPECT_NE(r.output.find(peer), std::string::npos) << r.output;
+}
+
+// The other side of a version mismatch: a server of a newer version answers the client's Hello
+// with a Welcome of its own version, and the client stops with a message naming both versions.
+TEST(PipelineFaults, ClientNamesTheServersProtocolVersion) {
+    const int listener = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(bind(listener, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+    ASSERT_EQ(listen(listener, 1), 0);
+    socklen_t len = sizeof addr;
+    getsockname(listener, reinterpret_cast<sockaddr*>(&addr), &len);
+    const std::string peer = "127.0.0.1:" + std::to_string(ntohs(addr.sin_port));
+    std::thread fakeServer([listener] {
+        const int fd = accept(listener, nullptr, nullptr);
+        if (fd < 0) return;
+        protocol::Welcome w;
+        w.version = protocol::kProtocolVersion + 1;
+        w.sceneBounds = {glm::vec3(-1.0f), glm::vec3(1.0f)};
+        const auto bytes = protocol::encodeFrame(w);
+        [[maybe_unused]] auto sent = send(fd, bytes.data(), bytes.size(), 0);
+        char buf[256];
+        timeval tv{10, 0};
+        setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+        while (recv(fd, buf, sizeof buf, 0) > 0) {
+        }
+        close(fd);
+    });
+    const RunResult r = test::runProcess({LW_CLIENT_BIN, "--headless", "--scene", "cornell", "--server", peer, "--width", "16", "--height",
+                                          "16", "--out", (test::scratchDir("newer") / "x.png").string(), "--require-server", "--wait", "10"},
+                                         std::chrono::seconds(60));
+    fakeServer.join();
+    close(listener);
+    EXPECT_EQ(r.exitCode, 3) << r.output;
+    const std::string expected = "speaks protocol version " + std::to_string(protocol::kProtocolVersion + 1);
+    EXPECT_NE(r.output.find(expected), std::string::npos) << r.output;
 }
 
 TEST(PipelineFaults, BadFlagsAndFilesAreNamed) {

@@ -104,7 +104,7 @@ TEST(Frame, MaximumLengthAcceptedAndBufferGrowsOnlyWithData) {
 }
 
 TEST(Frame, UnknownTypeAndCompressionFlagRejected) {
-    for (uint8_t type : {uint8_t{0}, uint8_t{7}, uint8_t{0x7f}}) {
+    for (uint8_t type : {uint8_t{0}, uint8_t{8}, uint8_t{0x7f}}) {
         FrameReader reader;
         reader.feed(header(0, type));
         Frame f;

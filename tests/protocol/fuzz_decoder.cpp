@@ -37,6 +37,7 @@ void decodeAll(std::span<const uint8_t> payload, const QuantizationContext& ctx)
     tryDecode<Ack>(payload, ctx);
     tryDecode<KeepAlive>(payload, ctx);
     tryDecode<LightUpdate>(payload, ctx);
+    tryDecode<LightUpdatePart>(payload, ctx);
     (void)checkHelloPreamble(payload);
 }
 
@@ -47,7 +48,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const QuantizationContext ctx = contextFrom(bytes);
     decodeAll(bytes, ctx);
 
-    FrameReader reader;
+    // Compressed frames too: the reader a zstd-capable client uses.
+    FrameReader reader(FrameReaderLimits{kMaxFrameBytes, bytes.size() > 1 && (bytes[1] & 1)});
     const size_t split = size / 2;
     reader.feed(bytes.first(split));
     reader.feed(bytes.subspan(split));

@@ -165,8 +165,8 @@ TEST(Messages, WriterRejectsInvalidMessages) {
     badMask.version = 1;
     badMask.deltas = {LightDelta{1, FieldRemoved | FieldType, lw::Light{.id = 1}}};
     EXPECT_TRUE(encodeFrame(badMask, kCtx).empty());
-    badMask.deltas[0].mask = 64;
-    EXPECT_TRUE(encodeFrame(badMask, kCtx).empty());
+    badMask.deltas[0].mask = FieldPosition | FieldPositionDelta;
+    EXPECT_TRUE(encodeFrame(badMask, kCtx).empty()) << "absolute and delta position together";
 
     LightUpdate badVersion{5, 5, {}};
     EXPECT_TRUE(encodeFrame(badVersion, kCtx).empty()) << "version must pass baseVersion";
@@ -272,9 +272,9 @@ TEST(Messages, DeltaIdsAtTheEdgesOfUint32) {
 }
 
 TEST(Messages, ToStringCoversEveryCode) {
-    for (int c = 0; c <= 10; ++c) EXPECT_STRNE(toString(static_cast<ErrorCode>(c)), "unknown");
+    for (int c = 0; c <= 11; ++c) EXPECT_STRNE(toString(static_cast<ErrorCode>(c)), "unknown");
     EXPECT_STREQ(toString(static_cast<ErrorCode>(999)), "unknown");
-    for (int t = 1; t <= 6; ++t) EXPECT_STRNE(toString(static_cast<MessageType>(t)), "unknown");
+    for (int t = 1; t <= 7; ++t) EXPECT_STRNE(toString(static_cast<MessageType>(t)), "unknown");
 }
 
 }  // namespace

@@ -1,0 +1,186 @@
+// net_bench: what light updates cost on the wire and on the server (issue 4, "Benchmarks").
+//   1. Bytes per changed VPL and bytes/s per client at 10 updates/s, for a static scene, one moving
+//      light (the atrium's orbiting 'wisp') and every light moving (each primary light given a small
+//      orbit), in the base encoding, with FieldPositionDelta, and with zstd, against a naive float32
+//      record per changed light.
+//   2. Server CPU per client per update with N lightweight clients on loopback at 10 Hz, and from it
+//      the clients one core serves (the shared solve is excluded: it is paid once, not per client).
+// Usage: net_bench [--vpls 4096] [--ticks 30] [--clients 1000] [--scene atrium]
+#include <time.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "protocol/frame.h"
+#include "server/light_state.h"
+#include "server/lighting_solver.h"
+#include "shared/log.h"
+#include "shared/scene.h"
+#include "tests/net/load_clients.h"
+#include "tests/net/net_test_util.h"
+
+namespace {
+
+using namespace lw;
+
+// Naive float32 encoding of one changed light: id, position, direction, intensity (3 floats each),
+// range: 4 + 36 + 4 = 44 bytes; plus the same frame and version header as ours, per update.
+constexpr size_t kNaiveBytesPerLight = 44;
+
+double threadCpuSeconds() {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+protocol::Bounds boundsFor(const Scene& scene) {
+    // As the server does (server/main.cpp quantizationBounds): geometry plus orbits, 1 % margin.
+    Bounds b = scene.bounds;
+    for (const auto& l : scene.lights) {
+        if (!l.light.isLocal()) continue;
+        b.extend(l.light.position);
+        if (l.animation.orbit) {
+            b.extend(l.animation.orbitCenter - glm::vec3(l.animation.orbitRadius));
+            b.extend(l.animation.orbitCenter + glm::vec3(l.animation.orbitRadius));
+        }
+    }
+    const glm::vec3 margin = 0.01f * b.extent() + glm::vec3(1e-3f);
+    return {b.min - margin, b.max + margin};
+}
+
+std::vector<std::vector<Light>> solveTicks(const Scene& scene, uint32_t vpls, int ticks, double hz) {
+    VplSettings settings;
+    settings.vplCount = vpls;
+    LightingSolver solver(scene, settings);
+    std::vector<std::vector<Light>> out;
+    for (int i = 0; i <= ticks; ++i) {
+        TickStats stats;
+        out.push_back(solver.update(static_cast<double>(i) / hz, stats));
+    }
+    return out;
+}
+
+struct WireStats {
+    size_t updates = 0, changed = 0, bytes = 0, naive = 0;
+};
+
+WireStats measureWire(const std::vector<std::vector<Light>>& ticks, const protocol::Bounds& bounds, UpdateEncoding enc) {
+    LightState state(protocol::QuantizationContext{bounds});
+    state.replace(ticks[0]);
+    WireStats s;
+    uint64_t acked = state.version();
+    for (size_t i = 1; i < ticks.size(); ++i) {
+        if (!state.replace(ticks[i])) continue;  // nothing changed: no update, only keep-alives
+        const auto encoded = state.encodedChangesSince(acked, enc);
+        s.updates++;
+        s.changed += encoded->deltaCount;
+        s.bytes += encoded->bytes;
+        s.naive += protocol::kFrameHeaderBytes + 8 + encoded->deltaCount * kNaiveBytesPerLight;
+        acked = state.version();
+    }
+    return s;
+}
+
+void wireTable(const char* name, const std::vector<std::vector<Light>>& ticks, const protocol::Bounds& bounds, double hz) {
+    const double seconds = static_cast<double>(ticks.size() - 1) / hz;
+    std::printf("\n%s: %zu lights, %zu ticks at %.0f Hz\n", name, ticks[0].size(), ticks.size() - 1, hz);
+    std::printf("  %-26s %8s %12s %14s %14s %12s\n", "encoding", "updates", "changed/upd", "bytes/changed", "light B/s/client", "vs float32");
+    const struct {
+        const char* label;
+        UpdateEncoding enc;
+    } encodings[] = {{"base (absolute fields)", {false, true, false}},
+                     {"+ position deltas", {true, true, false}},
+                     {"+ position deltas + zstd", {true, true, true}}};
+    for (const auto& e : encodings) {
+        const WireStats s = measureWire(ticks, bounds, e.enc);
+        const double perChanged = s.changed ? static_cast<double>(s.bytes) / static_cast<double>(s.changed) : 0.0;
+        std::printf("  %-26s %8zu %12.1f %14.2f %14.0f %11.2fx\n", e.label, s.updates,
+                    s.updates ? static_cast<double>(s.changed) / static_cast<double>(s.updates) : 0.0, perChanged,
+                    static_cast<double>(s.bytes) / seconds, s.bytes ? static_cast<double>(s.naive) / static_cast<double>(s.bytes) : 0.0);
+    }
+}
+
+void cpuTable(const std::vector<std::vector<Light>>& ticks, const protocol::Bounds& bounds, size_t clientCount, double hz) {
+    test::raiseDescriptorLimit();
+    test::TestServer server(ticks[0], SessionLimits{}, static_cast<uint32_t>(clientCount + 16), bounds);
+    test::LoadClients clients(server.port(), clientCount, protocol::kKnownCapabilities);
+    const uint64_t v0 = server.version();
+    test::waitFor([&] { return clients.convergedTo(v0, ticks[0].size()) == clientCount; }, std::chrono::seconds(60));
+    const uint64_t updates0 = server.totals().updatesSent;
+    const uint64_t bytes0 = server.totals().bytesSent;
+    // LightState::replace is the shared per-tick cost (paid once for all clients): measured alone on
+    // a scratch state with the same inputs, and subtracted from the io thread's time.
+    double solveCpu = 0.0;
+    {
+        LightState scratch(protocol::QuantizationContext{bounds});
+        scratch.replace(ticks[0]);
+        const double a = threadCpuSeconds();
+        for (size_t i = 1; i < ticks.size(); ++i) scratch.replace(ticks[i]);
+        solveCpu = threadCpuSeconds() - a;
+    }
+    double ioCpu = 0.0;
+    const auto period = std::chrono::duration<double>(1.0 / hz);
+    for (size_t i = 1; i < ticks.size(); ++i) {
+        const auto t0 = std::chrono::steady_clock::now();
+        const double c0 = server.call([] { return threadCpuSeconds(); });
+        server.setLights(ticks[i]);
+        std::this_thread::sleep_until(t0 + period);
+        const double c1 = server.call([] { return threadCpuSeconds(); });
+        ioCpu += c1 - c0;
+    }
+    const double serveCpu = std::max(0.0, ioCpu - solveCpu);
+    const uint64_t updates = server.totals().updatesSent - updates0;
+    const double seconds = static_cast<double>(ticks.size() - 1) / hz;
+    const double perUpdate = updates ? serveCpu / static_cast<double>(updates) : 0.0;
+    std::printf("\nserver CPU with %zu clients at %.0f Hz on %zu lights (one moving light):\n", clientCount, hz, ticks[0].size());
+    std::printf("  updates sent %llu (%.1f per client per s), %.1f MB/s total\n", static_cast<unsigned long long>(updates),
+                static_cast<double>(updates) / static_cast<double>(clientCount) / seconds,
+                static_cast<double>(server.totals().bytesSent - bytes0) / seconds / 1e6);
+    std::printf("  io-thread CPU for serving: %.3f s over %.1f s (%.0f %% of a core); LightState::replace: %.3f s\n", serveCpu, seconds,
+                100.0 * serveCpu / seconds, solveCpu);
+    std::printf("  CPU per client per update: %.2f us -> one core serves %.0f clients at %.0f updates/s\n", 1e6 * perUpdate,
+                perUpdate > 0 ? 1.0 / (perUpdate * hz) : 0.0, hz);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    uint32_t vpls = 4096;
+    int ticks = 30;
+    size_t clients = 1000;
+    std::string sceneName = "atrium";
+    for (int i = 1; i + 1 < argc; i += 2) {
+        if (!std::strcmp(argv[i], "--vpls")) vpls = static_cast<uint32_t>(std::stoul(argv[i + 1]));
+        else if (!std::strcmp(argv[i], "--ticks")) ticks = std::stoi(argv[i + 1]);
+        else if (!std::strcmp(argv[i], "--clients")) clients = std::stoul(argv[i + 1]);
+        else if (!std::strcmp(argv[i], "--scene")) sceneName = argv[i + 1];
+    }
+    lw::log::setLevel(lw::log::Level::Error);  // 1000 sessions closing at the end would each warn
+    constexpr double kHz = 10.0;
+    Scene scene = loadScene(std::string(LIGHTWIRE_SCENES_DIR) + "/" + sceneName + "/" + sceneName + ".gltf");
+    const protocol::Bounds bounds = boundsFor(scene);
+
+    Scene still = scene;
+    for (auto& l : still.lights) l.animation = {};
+    wireTable("static scene", solveTicks(still, vpls, ticks, kHz), bounds, kHz);
+
+    const auto oneMoving = solveTicks(scene, vpls, ticks, kHz);
+    wireTable("one moving light (the scene's own animation)", oneMoving, bounds, kHz);
+
+    Scene allMoving = scene;
+    for (auto& l : allMoving.lights) {
+        if (!l.light.isLocal() || l.animation.animated()) continue;
+        // A slow 0.25 m orbit around where each light stands: everything moves a little each tick.
+        l.animation.orbit = true;
+        l.animation.orbitCenter = l.light.position;
+        l.animation.orbitRadius = 0.25f;
+        l.animation.orbitPeriodSeconds = 10.0f;
+    }
+    Scene allMovingBounds = allMoving;
+    wireTable("all lights moving", solveTicks(allMoving, vpls, ticks, kHz), boundsFor(allMovingBounds), kHz);
+
+    if (clients > 0) cpuTable(oneMoving, bounds, clients, kHz);
+    return 0;
+}
