@@ -12,6 +12,7 @@ add_library(lightwire_server_core STATIC
   daemon.cpp
   light_state.cpp
   lighting_server.cpp
+  metrics_server.cpp
   session.cpp
 )
 target_link_libraries(lightwire_server_core PUBLIC lightwire_raytrace lightwire_protocol Threads::Threads PRIVATE lightwire_warnings)

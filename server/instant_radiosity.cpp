@@ -47,10 +47,37 @@ float spotSolidAngle(const Light& light) {
     return static_cast<float>(2.0 * M_PI * sum * width / kSteps);
 }
 
+// Where a directional light's parallel rays start: the rectangle, perpendicular to the light, that
+// the scene bounds' eight corners project onto, pushed back out of the bounds. Rays from outside it
+// miss the scene, so none is spent there (a bounding disc wastes about half of them on the atrium).
+struct Footprint {
+    glm::vec3 corner, t, b;
+    float extentT, extentB;
+};
+
+Footprint footprint(const Light& light, const Bounds& bounds) {
+    Footprint f;
+    basis(light.direction, f.t, f.b);
+    const glm::vec3 c = bounds.center();
+    float minT = 0.0f, maxT = 0.0f, minB = 0.0f, maxB = 0.0f;
+    for (int i = 0; i < 8; ++i) {
+        const glm::vec3 p((i & 1) ? bounds.max.x : bounds.min.x, (i & 2) ? bounds.max.y : bounds.min.y, (i & 4) ? bounds.max.z : bounds.min.z);
+        const float pt = glm::dot(p - c, f.t), pb = glm::dot(p - c, f.b);
+        minT = std::min(minT, pt), maxT = std::max(maxT, pt), minB = std::min(minB, pb), maxB = std::max(maxB, pb);
+    }
+    // A small margin so geometry on the bounds' faces is inside, and a floor for flat scenes.
+    const float margin = 1e-4f * bounds.diagonal() + 1e-6f;
+    f.extentT = maxT - minT + 2.0f * margin;
+    f.extentB = maxB - minB + 2.0f * margin;
+    f.corner = c - light.direction * bounds.diagonal() + f.t * (minT - margin) + f.b * (minB - margin);
+    return f;
+}
+
 struct LightRay {
     glm::vec3 origin;
     glm::vec3 direction;
-    glm::vec3 flux;  // [W] this path carries before its first hit
+    glm::vec3 flux;      // [W] this path carries before its first hit
+    float range = 0.0f;  // the emitting light's range window on the first segment; 0: none
 };
 
 // One path start distributed as the light emits, given two sample coordinates in [0, 1)^2.
@@ -59,21 +86,18 @@ std::optional<LightRay> sampleLight(const Light& light, uint32_t paths, float u1
     if (light.type == LightType::Point) {
         const float z = 1.0f - 2.0f * u1;
         const float r = std::sqrt(std::max(0.0f, 1.0f - z * z));
-        return LightRay{light.position, glm::vec3(r * std::cos(phi), r * std::sin(phi), z), light.intensity * (4.0f * kPi / paths)};
+        return LightRay{light.position, glm::vec3(r * std::cos(phi), r * std::sin(phi), z), light.intensity * (4.0f * kPi / paths), 0.0f};
     }
     if (light.type == LightType::Spot) {
         const float cosTheta = 1.0f - u1 * (1.0f - light.cosOuter);
         const float weight = spotFalloff(cosTheta, light.cosInner, light.cosOuter) * 2.0f * kPi * (1.0f - light.cosOuter) / paths;
         if (weight <= 0.0f) return std::nullopt;
-        return LightRay{light.position, aroundAxis(light.direction, cosTheta, phi), light.intensity * weight};
+        return LightRay{light.position, aroundAxis(light.direction, cosTheta, phi), light.intensity * weight, 0.0f};
     }
     if (light.type == LightType::Directional) {
-        const float radius = 0.5f * bounds.diagonal() + 1e-3f;
-        glm::vec3 t, b;
-        basis(light.direction, t, b);
-        const float r = radius * std::sqrt(u1);
-        const glm::vec3 origin = bounds.center() - light.direction * (2.0f * radius) + t * (r * std::cos(phi)) + b * (r * std::sin(phi));
-        return LightRay{origin, light.direction, light.intensity * (kPi * radius * radius / paths)};
+        const Footprint f = footprint(light, bounds);
+        const glm::vec3 origin = f.corner + f.t * (u1 * f.extentT) + f.b * (u2 * f.extentB);
+        return LightRay{origin, light.direction, light.intensity * (f.extentT * f.extentB / paths), 0.0f};
     }
     return std::nullopt;
 }
@@ -85,8 +109,8 @@ float emittedFlux(const Light& light, const Bounds& sceneBounds) {
         case LightType::Point: return 4.0f * kPi * meanChannel(light.intensity);
         case LightType::Spot: return spotSolidAngle(light) * meanChannel(light.intensity);
         case LightType::Directional: {
-            const float radius = 0.5f * sceneBounds.diagonal();
-            return kPi * radius * radius * meanChannel(light.intensity);
+            const Footprint f = footprint(light, sceneBounds);
+            return f.extentT * f.extentB * meanChannel(light.intensity);
         }
         case LightType::Vpl: return kPi * meanChannel(light.intensity);
     }
@@ -96,99 +120,183 @@ float emittedFlux(const Light& light, const Bounds& sceneBounds) {
 InstantRadiosity::InstantRadiosity(const Scene& scene, const EmbreeScene& embree, VplSettings settings)
     : scene_(scene), embree_(embree), settings_(settings) {
     settings_.bounces = std::clamp(settings_.bounces, 1u, 8u);
-    for (const auto& mesh : scene.meshes) {
-        for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
-            const glm::vec3 a = mesh.positions[mesh.indices[t]], b = mesh.positions[mesh.indices[t + 1]],
-                            c = mesh.positions[mesh.indices[t + 2]];
-            surfaceArea_ += 0.5f * glm::length(glm::cross(b - a, c - a));
+    for (uint32_t m = 0; m < scene.meshes.size(); ++m) {
+        const Mesh& mesh = scene.meshes[m];
+        const float le = meanChannel(scene.materials[mesh.material].emission);
+        for (uint32_t t = 0; t < mesh.triangleCount(); ++t) {
+            const glm::vec3 a = mesh.positions[mesh.indices[3 * t]], b = mesh.positions[mesh.indices[3 * t + 1]],
+                            c = mesh.positions[mesh.indices[3 * t + 2]];
+            const float area = 0.5f * glm::length(glm::cross(b - a, c - a));
+            if (!std::isfinite(area)) continue;
+            surfaceArea_ += area;
+            if (le > 0.0f && area > 0.0f) {
+                // Emissive surfaces emit from both sides (every surface is two-sided), 2*pi*A*Le.
+                emitters_.push_back({m, t});
+                emissiveFlux_ += 2.0f * kPi * area * le;
+                emitterCdf_.push_back(emissiveFlux_);
+            }
         }
     }
+    for (float& c : emitterCdf_) c /= emissiveFlux_;
     // Share the path budget by emitted flux, at least one path for every light that casts indirect
-    // light. Fixed here, not per tick, so a VPL's slot (and id) means the same sample forever.
+    // light. Fixed here, not per tick, so a VPL's slot (and id) means the same sample forever. The
+    // emissive surfaces count as one more light, after the primary lights.
     const uint32_t totalPaths = settings_.vplCount / settings_.bounces;
-    std::vector<float> flux(scene.lights.size(), 0.0f);
-    for (size_t i = 0; i < scene.lights.size() && i < kMaxPrimaryLights; ++i)
+    const size_t primaries = std::min<size_t>(scene.lights.size(), kMaxPrimaryLights - 1);
+    std::vector<float> flux(primaries + 1, 0.0f);
+    for (size_t i = 0; i < primaries; ++i)
         if (scene.lights[i].castsIndirect) flux[i] = emittedFlux(scene.lights[i].light, scene.bounds);
+    flux[primaries] = emissiveFlux_;
     const float total = std::accumulate(flux.begin(), flux.end(), 0.0f);
-    paths_.assign(scene.lights.size(), 0);
+    paths_.assign(flux.size(), 0);
     if (totalPaths > 0 && total > 0.0f) {
         for (size_t i = 0; i < flux.size(); ++i) {
-            if (flux[i] <= 0.0f) continue;
+            if (!(flux[i] > 0.0f)) continue;
             const uint32_t share = static_cast<uint32_t>(std::floor(totalPaths * flux[i] / total));
             paths_[i] = std::clamp(share, 1u, kMaxVplSlotsPerLight / settings_.bounces);
         }
     }
+    // The irradiance at which a VPL's range ends: fixed from the flux the scene emits as loaded, so
+    // ranges do not jump from tick to tick. Mean albedo 0.5 stands in for the unknown reflected
+    // fraction; the bias of the cut is measured against the reference (tools/eval).
+    const float fairIrradiance = 0.5f * total / std::max(surfaceArea_, 1e-12f) / std::max(1u, settings_.vplCount);
+    rangeIrradiance_ = settings_.rangeThreshold * fairIrradiance;
+    maxRange_ = 2.0f * scene.bounds.diagonal();
+    minRange_ = 1e-4f * scene.bounds.diagonal() + 1e-12f;  // scene-relative: 1e-3 m and 1e4 m scenes alike
 }
 
-std::vector<Light> InstantRadiosity::solveLight(uint32_t lightIndex, const Light& light, VplStats* stats) const {
-    const uint32_t paths = lightIndex < paths_.size() ? paths_[lightIndex] : 0;
-    if (paths == 0) return {};
+float InstantRadiosity::vplRange(const glm::vec3& intensity, bool* clamped) const {
+    const float reach = rangeForThreshold(intensity, rangeIrradiance_);
+    if (clamped) *clamped = !(reach > minRange_);  // the ceiling cuts nothing: it spans the scene
+    return std::clamp(std::isfinite(reach) ? reach : maxRange_, minRange_, maxRange_);
+}
+
+template <class Emit>
+std::vector<Light> InstantRadiosity::tracePaths(uint32_t lightIndex, uint32_t paths, int firstBounceDimension, Emit&& emit,
+                                                VplStats* stats) const {
     const auto start = std::chrono::steady_clock::now();
     const uint32_t bounces = settings_.bounces;
-    // The irradiance at which a VPL's range ends: fixed from the emitted flux, so ranges do not jump
-    // from tick to tick. Mean albedo 0.5 is a stand-in for the unknown reflected fraction.
-    float totalFlux = 0.0f;
-    for (const auto& sl : scene_.lights)
-        if (sl.castsIndirect) totalFlux += emittedFlux(sl.light, scene_.bounds);
-    const float fairIrradiance = 0.5f * totalFlux / std::max(surfaceArea_, 1e-12f) / std::max(1u, settings_.vplCount);
-    const float threshold = settings_.rangeThreshold * fairIrradiance;
-    const float maxRange = 2.0f * scene_.bounds.diagonal();
     const float eps = embree_.rayEpsilon();
     const float tMax = 4.0f * scene_.bounds.diagonal() + 1.0f;
 
-    std::vector<std::optional<Light>> slots(static_cast<size_t>(paths) * bounces);
+    std::vector<Light> slots(static_cast<size_t>(paths) * bounces);
+    std::vector<uint8_t> used(slots.size(), 0);
     std::atomic<uint64_t> rays{0};
+    std::atomic<uint32_t> clamped{0}, lost{0};
     tbb::parallel_for(tbb::blocked_range<uint32_t>(0, paths, 64), [&](const tbb::blocked_range<uint32_t>& range) {
         uint64_t localRays = 0;
+        uint32_t localClamped = 0, localLost = 0;
         for (uint32_t p = range.begin(); p != range.end(); ++p) {
             const uint64_t seed = lightIndex;
-            const auto emitted = sampleLight(light, paths, static_cast<float>(rotatedHalton(0, p, seed)),
-                                           static_cast<float>(rotatedHalton(1, p, seed)), scene_.bounds);
+            const std::optional<LightRay> emitted = emit(p, seed);
             if (!emitted) continue;
             glm::vec3 origin = emitted->origin, dir = emitted->direction, flux = emitted->flux;
             for (uint32_t b = 0; b < bounces; ++b) {
                 SurfaceHit hit;
                 ++localRays;
                 if (!embree_.intersect(origin, dir, tMax, hit)) break;
-                if (b == 0 && light.isLocal()) {
+                if (b == 0 && emitted->range > 0.0f) {
                     // The range window the client applies to direct light applies to what reaches the
                     // first bounce too; 1/d^2 is already in the solid-angle sampling.
-                    const float x = hit.distance / light.rangeMeters;
+                    const float x = hit.distance / emitted->range;
                     const float window = glm::clamp(1.0f - x * x * x * x, 0.0f, 1.0f);
                     flux *= window * window;
                 }
                 const glm::vec3 albedo = scene_.materials[hit.material].albedo;
                 flux *= albedo;  // flux reflected at this hit, radiated as a cosine lobe
+                if (!std::isfinite(flux.r + flux.g + flux.b)) {
+                    ++localLost;
+                    break;
+                }
                 if (glm::all(glm::lessThanEqual(flux, glm::vec3(0.0f)))) break;
-                Light vpl;
-                vpl.id = vplId(lightIndex, p * bounces + b);
+                const size_t slot = static_cast<size_t>(p) * bounces + b;
+                Light& vpl = slots[slot];
+                vpl.id = vplId(lightIndex, static_cast<uint32_t>(slot));
                 vpl.type = LightType::Vpl;
                 vpl.position = hit.position + hit.geometricNormal * eps;
                 vpl.direction = hit.normal;
                 vpl.intensity = flux / kPi;
-                vpl.rangeMeters = std::clamp(rangeForThreshold(vpl.intensity, threshold), 1e-3f, maxRange);
-                slots[static_cast<size_t>(p) * bounces + b] = vpl;
+                bool rangeClamped = false;
+                vpl.rangeMeters = vplRange(vpl.intensity, &rangeClamped);
+                localClamped += rangeClamped;
+                used[slot] = 1;
                 if (b + 1 == bounces) break;
                 // Cosine-weighted continuation: the diffuse BRDF's cosine cancels the pdf, so the
                 // path weight is just the albedo, already applied above.
-                const float u1 = static_cast<float>(rotatedHalton(2 + 2 * static_cast<int>(b), p, seed));
-                const float u2 = static_cast<float>(rotatedHalton(3 + 2 * static_cast<int>(b), p, seed));
+                const int dim = firstBounceDimension + 2 * static_cast<int>(b);
+                const float u1 = static_cast<float>(rotatedHalton(dim, p, seed));
+                const float u2 = static_cast<float>(rotatedHalton(dim + 1, p, seed));
                 dir = aroundAxis(hit.normal, std::sqrt(1.0f - u1), 2.0f * kPi * u2);
                 if (glm::dot(dir, hit.geometricNormal) <= 0.0f) break;
                 origin = hit.position + hit.geometricNormal * eps;
             }
         }
         rays += localRays;
+        clamped += localClamped;
+        lost += localLost;
     });
 
     std::vector<Light> out;
     out.reserve(slots.size());
-    for (auto& s : slots)
-        if (s) out.push_back(*s);
+    for (size_t i = 0; i < slots.size(); ++i)
+        if (used[i]) out.push_back(slots[i]);
     if (stats) {
         stats->raysTraced += rays.load();
         stats->pathsTraced += paths;
+        stats->rangesClamped += clamped.load();
+        stats->pathsLost += lost.load();
         stats->milliseconds += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    }
+    return out;
+}
+
+std::vector<Light> InstantRadiosity::solveLight(uint32_t lightIndex, const Light& light, VplStats* stats) const {
+    const uint32_t paths = lightIndex + 1 < paths_.size() ? paths_[lightIndex] : 0;
+    if (paths == 0) return {};
+    const float range = light.isLocal() ? light.rangeMeters : 0.0f;
+    return tracePaths(lightIndex, paths, 2, [&](uint32_t p, uint64_t seed) -> std::optional<LightRay> {
+        auto ray = sampleLight(light, paths, static_cast<float>(rotatedHalton(0, p, seed)), static_cast<float>(rotatedHalton(1, p, seed)),
+                               scene_.bounds);
+        if (ray) ray->range = range;
+        return ray;
+    }, stats);
+}
+
+std::vector<Light> InstantRadiosity::solveEmissive(VplStats* stats) const {
+    const uint32_t paths = paths_.empty() ? 0 : paths_.back();
+    if (paths == 0 || emitters_.empty()) return {};
+    const uint32_t lightIndex = emissiveLightIndex();
+    const float eps = embree_.rayEpsilon();
+    // Sample triangles by area * emission (one dimension, its remainder picks the side), a uniform
+    // point on the triangle and a cosine direction: each path then carries the same flux.
+    return tracePaths(lightIndex, paths, 5, [&](uint32_t p, uint64_t seed) -> std::optional<LightRay> {
+        const float u = static_cast<float>(rotatedHalton(0, p, seed));
+        const size_t k = std::min<size_t>(std::lower_bound(emitterCdf_.begin(), emitterCdf_.end(), u) - emitterCdf_.begin(), emitters_.size() - 1);
+        const float lo = k ? emitterCdf_[k - 1] : 0.0f;
+        const float within = (u - lo) / std::max(emitterCdf_[k] - lo, 1e-30f);
+        const float side = within < 0.5f ? 1.0f : -1.0f;
+        const Mesh& mesh = scene_.meshes[emitters_[k].mesh];
+        const uint32_t t = emitters_[k].triangle;
+        const glm::vec3 a = mesh.positions[mesh.indices[3 * t]], b = mesh.positions[mesh.indices[3 * t + 1]],
+                        c = mesh.positions[mesh.indices[3 * t + 2]];
+        float s = static_cast<float>(rotatedHalton(1, p, seed)), r = static_cast<float>(rotatedHalton(2, p, seed));
+        if (s + r > 1.0f) s = 1.0f - s, r = 1.0f - r;
+        const glm::vec3 n = side * glm::normalize(glm::cross(b - a, c - a));
+        const glm::vec3 point = a + s * (b - a) + r * (c - a);
+        const glm::vec3 dir = aroundAxis(n, std::sqrt(1.0f - static_cast<float>(rotatedHalton(3, p, seed))),
+                                         2.0f * kPi * static_cast<float>(rotatedHalton(4, p, seed)));
+        // Per-channel flux: the chosen triangle's emission scaled to the sampling weight.
+        const glm::vec3 le = scene_.materials[mesh.material].emission;
+        const glm::vec3 flux = le * (emissiveFlux_ / std::max(meanChannel(le), 1e-30f) / static_cast<float>(paths));
+        return LightRay{point + n * eps, dir, flux, 0.0f};
+    }, stats);
+}
+
+std::vector<Light> InstantRadiosity::rescaled(const std::vector<Light>& vpls, const glm::vec3& ratio) const {
+    std::vector<Light> out = vpls;
+    for (Light& v : out) {
+        v.intensity *= ratio;
+        v.rangeMeters = vplRange(v.intensity, nullptr);
     }
     return out;
 }
@@ -199,6 +307,8 @@ std::vector<Light> InstantRadiosity::solve(const std::vector<Light>& lights, Vpl
         auto vpls = solveLight(i, lights[i], stats);
         all.insert(all.end(), vpls.begin(), vpls.end());
     }
+    auto emissive = solveEmissive(stats);
+    all.insert(all.end(), emissive.begin(), emissive.end());
     return all;
 }
 

@@ -28,6 +28,11 @@ struct VplStats {
     uint64_t raysTraced = 0;
     uint32_t pathsTraced = 0;
     double milliseconds = 0.0;
+    // Where the approximation breaks down, counted rather than hidden (DESIGN.md "numerics"):
+    // VPLs so dim against the range threshold that their range fell to the scene-relative floor
+    // (most of their light is cut), and paths dropped because their flux stopped being finite.
+    uint32_t rangesClamped = 0;
+    uint32_t pathsLost = 0;
 };
 
 class InstantRadiosity {
@@ -39,18 +44,42 @@ public:
     // VPLs of one primary light: the unit of work when a light changes.
     std::vector<Light> solveLight(uint32_t lightIndex, const Light& light, VplStats* stats = nullptr) const;
 
-    uint32_t pathsFor(uint32_t lightIndex) const { return paths_[lightIndex]; }
+    // VPLs of the scene's emissive surfaces (sampled by area * emission), under the light index
+    // emissiveLightIndex(). They never change: emission is not animated.
+    std::vector<Light> solveEmissive(VplStats* stats = nullptr) const;
+    // The VPLs of a light whose colour or brightness changed by `ratio` per channel and nothing
+    // else: every path hits the same points, so the flux scales and no ray is traced.
+    std::vector<Light> rescaled(const std::vector<Light>& vpls, const glm::vec3& ratio) const;
+
+    uint32_t pathsFor(uint32_t lightIndex) const { return lightIndex < paths_.size() ? paths_[lightIndex] : 0; }
+    uint32_t emissiveLightIndex() const { return static_cast<uint32_t>(paths_.size() - 1); }
+    float emissiveFlux() const { return emissiveFlux_; }
     const VplSettings& settings() const { return settings_; }
 
 private:
+    struct Emitter {
+        uint32_t mesh, triangle;
+    };
+    template <class Emit>
+    std::vector<Light> tracePaths(uint32_t lightIndex, uint32_t paths, int firstBounceDimension, Emit&& emit, VplStats* stats) const;
+    float vplRange(const glm::vec3& intensity, bool* clamped) const;
+
     const Scene& scene_;
     const EmbreeScene& embree_;
     VplSettings settings_;
-    std::vector<uint32_t> paths_;  // per primary light, fixed at construction so ids stay stable
+    // Per primary light, then one entry for all emissive surfaces; fixed at construction so ids
+    // stay stable.
+    std::vector<uint32_t> paths_;
     float surfaceArea_ = 0.0f;
+    std::vector<Emitter> emitters_;
+    std::vector<float> emitterCdf_;  // by emitted flux
+    float emissiveFlux_ = 0.0f;      // [W], mean channel, both sides
+    float rangeIrradiance_ = 0.0f;   // [W/m^2] where a VPL's range ends
+    float maxRange_ = 1.0f, minRange_ = 0.0f;
 };
 
-// Power a primary light emits [W], used to share the VPL budget among lights.
+// Power a primary light emits [W], used to share the VPL budget among lights. For a directional
+// light: the power through the rectangle the scene bounds project onto, perpendicular to the light.
 float emittedFlux(const Light& light, const Bounds& sceneBounds);
 
 }  // namespace lw

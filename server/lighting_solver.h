@@ -11,6 +11,7 @@ namespace lw {
 
 struct TickStats {
     uint32_t lightsResolved = 0;
+    uint32_t lightsRescaled = 0;  // colour or brightness changed only: VPLs scaled, no rays
     uint32_t vplCount = 0;
     VplStats vpl;
 };
@@ -30,7 +31,7 @@ private:
     EmbreeScene embree_;
     InstantRadiosity radiosity_;
     std::vector<Light> primaries_;            // as of the last update
-    std::vector<std::vector<Light>> vpls_;  // per primary light
+    std::vector<std::vector<Light>> vpls_;  // per primary light, then the emissive surfaces'
     bool solvedOnce_ = false;
 };
 

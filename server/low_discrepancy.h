@@ -6,7 +6,9 @@
 
 namespace lw {
 
-inline constexpr uint32_t kHaltonPrimes[] = {2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37};
+// 24 dimensions: emission takes up to 5, each of up to 8 bounces 2 more (instant_radiosity.cpp), so
+// no two dimensions of one path share a base.
+inline constexpr uint32_t kHaltonPrimes[] = {2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53, 59, 61, 67, 71, 73, 79, 83, 89};
 inline constexpr int kHaltonDimensions = sizeof(kHaltonPrimes) / sizeof(kHaltonPrimes[0]);
 
 // Radical inverse of `index` in base kHaltonPrimes[dimension], in [0, 1).

@@ -1,5 +1,6 @@
 // lightwire-server: loads a scene, computes its indirect light as VPLs with Embree, and streams the
 // lights to any number of clients as delta updates over TCP (thesis §4.2).
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -16,6 +17,7 @@
 #include "server/light_state.h"
 #include "server/lighting_server.h"
 #include "server/lighting_solver.h"
+#include "server/metrics_server.h"
 #include "shared/log.h"
 #include "shared/scene.h"
 #include "shared/scene_path.h"
@@ -37,7 +39,29 @@ struct Options {
     std::string logFile = "lightwire-server.log";
     std::string portFile;
     std::string logLevel = "info";
+    int metricsPort = -1;  // -1: no /metrics; 0: the OS picks a port
+    std::string metricsPortFile;
+    double idleTimeoutSeconds = 10.0;
+    double maxClientFramesPerSecond = 200.0;
+    double stallTimeoutSeconds = 10.0;
 };
+
+// Each client is a socket: 1000 clients need more than the usual soft limit of 1024 descriptors.
+void raiseDescriptorLimit() {
+    rlimit limit{};
+    if (getrlimit(RLIMIT_NOFILE, &limit) == 0 && limit.rlim_cur < limit.rlim_max) {
+        limit.rlim_cur = limit.rlim_max;
+        if (setrlimit(RLIMIT_NOFILE, &limit) != 0) lw::log::warn("cannot raise the descriptor limit to {}", limit.rlim_max);
+    }
+}
+
+long residentKiB() {
+    std::ifstream status("/proc/self/status");
+    std::string line;
+    while (std::getline(status, line))
+        if (line.rfind("VmRSS:", 0) == 0) return std::strtol(line.c_str() + 6, nullptr, 10);
+    return -1;
+}
 
 // Light positions are quantised in these bounds, so they must hold every light at every time, not
 // only the geometry: animated lights can leave the geometry's box (protocol/quantize.h clamps).
@@ -83,8 +107,15 @@ int run(const Options& opt, lw::Daemon& daemon) {
     welcome.serverName = "lightwire-server";
 
     asio::io_context io(1);
+    raiseDescriptorLimit();
     SessionLimits limits;
     limits.authToken = opt.authToken;
+    const auto ms = [](double seconds) { return std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000.0)); };
+    limits.idleTimeout = ms(opt.idleTimeoutSeconds);
+    limits.stallTimeout = ms(opt.stallTimeoutSeconds);
+    // An honest client sends one Ack per update plus a keep-alive per second: leave room above the tick rate.
+    limits.maxFramesPerSecond = std::max(opt.maxClientFramesPerSecond, 4.0 * opt.tickHz + 10.0);
+    limits.frameBurst = 2.0 * limits.maxFramesPerSecond;
     LightingServer server(io, ListenOptions{opt.bind, opt.port, opt.maxClients}, limits, state, welcome);
     const std::string where = fmt::format("{}:{}", opt.bind, server.port());
     log::info("listening on {}", where);
@@ -93,11 +124,48 @@ int run(const Options& opt, lw::Daemon& daemon) {
     std::printf("lightwire-server listening on %s\n", where.c_str());
     std::fflush(stdout);
 
+    // Tick statistics for /metrics (written and read on the io thread).
+    struct TickTotals {
+        uint64_t ticks = 0;
+        double seconds = 0.0;
+        double lastSeconds = 0.0;
+    } ticks;
+    std::unique_ptr<MetricsServer> metrics;
+    if (opt.metricsPort >= 0) {
+        metrics = std::make_unique<MetricsServer>(io, "127.0.0.1", static_cast<uint16_t>(opt.metricsPort), [&] {
+            const ServerTotals t = server.totals();
+            const double clients = static_cast<double>(server.clientCount());
+            std::string out;
+            out += prometheusMetric("lightwire_clients", "gauge", "Clients connected now.", clients);
+            out += prometheusMetric("lightwire_clients_accepted_total", "counter", "Clients accepted since start.", static_cast<double>(t.clientsAccepted));
+            out += prometheusMetric("lightwire_clients_rejected_total", "counter", "Clients refused (server full).", static_cast<double>(t.clientsRejected));
+            out += prometheusMetric("lightwire_clients_dropped_total", "counter", "Sessions ended by an error or a limit.", static_cast<double>(t.clientsDropped));
+            out += prometheusMetric("lightwire_bytes_sent_total", "counter", "Bytes written to clients.", static_cast<double>(t.bytesSent));
+            out += prometheusMetric("lightwire_light_bytes_sent_total", "counter", "Bytes of light update frames written to clients.", static_cast<double>(t.lightBytesSent));
+            out += prometheusMetric("lightwire_bytes_received_total", "counter", "Bytes read from clients.", static_cast<double>(t.bytesReceived));
+            out += prometheusMetric("lightwire_updates_sent_total", "counter", "Light updates sent to clients.", static_cast<double>(t.updatesSent));
+            out += prometheusMetric("lightwire_lights", "gauge", "Lights in the shared solution.", static_cast<double>(state.size()));
+            out += prometheusMetric("lightwire_light_state_version", "gauge", "Version of the shared solution.", static_cast<double>(state.version()));
+            out += prometheusMetric("lightwire_ticks_total", "counter", "Animation ticks solved.", static_cast<double>(ticks.ticks));
+            out += prometheusMetric("lightwire_tick_seconds_total", "counter", "Time spent in ticks (solve and notify).", ticks.seconds);
+            out += prometheusMetric("lightwire_tick_seconds_last", "gauge", "Duration of the last tick.", ticks.lastSeconds);
+            out += prometheusMetric("lightwire_shared_state_bytes", "gauge", "Estimated bytes of the shared light solution and its update cache.",
+                                    static_cast<double>(state.memoryEstimateBytes()));
+            out += prometheusMetric("lightwire_client_memory_bytes", "gauge", "Estimated bytes per client on top of the shared solution (mean).",
+                                    clients > 0 ? static_cast<double>(server.sessionMemoryBytes()) / clients : 0.0);
+            out += prometheusMetric("lightwire_resident_bytes", "gauge", "Resident memory of the server process.", 1024.0 * static_cast<double>(residentKiB()));
+            return out;
+        });
+        log::info("metrics on http://127.0.0.1:{}/metrics", metrics->port());
+        if (!opt.metricsPortFile.empty()) std::ofstream(opt.metricsPortFile) << metrics->port() << "\n";
+    }
+
     asio::signal_set signals(io, SIGINT, SIGTERM);
     signals.async_wait([&](const asio::error_code& ec, int signo) {
         if (ec) return;
         log::info("signal {}: shutting down", signo);
         server.stop();
+        if (metrics) metrics->stop();
         // Give sessions a moment to flush their shutdown frames, then end the loop.
         auto t = std::make_shared<asio::steady_timer>(io, std::chrono::milliseconds(100));
         t->async_wait([&io, t](const asio::error_code&) { io.stop(); });
@@ -114,8 +182,12 @@ int run(const Options& opt, lw::Daemon& daemon) {
                 if (ec) return;
                 const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - clock0).count();
                 TickStats stats;
+                const auto t0 = std::chrono::steady_clock::now();
                 if (state.replace(solver.update(t, stats))) server.lightsChanged();
                 state.pruneRemovedBefore(server.oldestAckedVersion());
+                ticks.lastSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+                ticks.seconds += ticks.lastSeconds;
+                ticks.ticks++;
                 log::debug("tick t={:.2f}s: {} lights re-solved, {:.2f} ms", t, stats.lightsResolved, stats.vpl.milliseconds);
                 armTick();
             });
@@ -128,8 +200,8 @@ int run(const Options& opt, lw::Daemon& daemon) {
 
     io.run();
     const ServerTotals totals = server.totals();
-    log::info("stopped: {} clients served, {} rejected, {} bytes sent in {} updates", totals.clientsAccepted, totals.clientsRejected,
-              totals.bytesSent, totals.updatesSent);
+    log::info("stopped: {} clients served, {} rejected, {} dropped, {} bytes sent ({} of light updates) in {} updates", totals.clientsAccepted,
+              totals.clientsRejected, totals.clientsDropped, totals.bytesSent, totals.lightBytesSent, totals.updatesSent);
     return 0;
 }
 
@@ -155,6 +227,18 @@ int main(int argc, char** argv) {
     app.add_option("--log-file", opt.logFile, "with --daemon: where the log goes")->capture_default_str();
     app.add_option("--port-file", opt.portFile, "write the port listened on to this file");
     app.add_option("--log-level", opt.logLevel, "debug, info, warn, error or off")->capture_default_str();
+    app.add_option("--metrics-port", opt.metricsPort, "serve Prometheus /metrics on 127.0.0.1 at this port (0: any free one; default: off)")
+        ->check(CLI::Range(0, 65535));
+    app.add_option("--metrics-port-file", opt.metricsPortFile, "write the /metrics port to this file");
+    app.add_option("--idle-timeout", opt.idleTimeoutSeconds, "drop a client that sends nothing for this many seconds (clients send a keep-alive each second)")
+        ->capture_default_str()
+        ->check(CLI::Range(1.0, 3600.0));
+    app.add_option("--stall-timeout", opt.stallTimeoutSeconds, "drop a client that reads nothing for this many seconds while data waits for it")
+        ->capture_default_str()
+        ->check(CLI::Range(1.0, 3600.0));
+    app.add_option("--max-client-rate", opt.maxClientFramesPerSecond, "frames per second a client may send (burst: twice that); more is RateLimited")
+        ->capture_default_str()
+        ->check(CLI::Range(1.0, 1e6));
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

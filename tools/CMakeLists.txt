@@ -1,1 +1,2 @@
-# filled in as the module lands
+# Tools beside the binaries: evaluation (error against run time).
+add_subdirectory(eval)

@@ -4,6 +4,7 @@ find_package(tinyexr REQUIRED)
 add_library(lightwire_reference STATIC
   path_tracer.cpp
   exr.cpp
+  vpl_gather.cpp
 )
 target_link_libraries(lightwire_reference PUBLIC lightwire_raytrace PRIVATE tinyexr::tinyexr lightwire_warnings)
 

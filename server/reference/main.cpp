@@ -121,6 +121,8 @@ int run(const Options& opt) {
     }
     std::printf("rendered: %dx%d, %u spp in %.2f s: %.3g paths/s, %.3g rays/s\n", opt.width, opt.height, acc.samples, seconds,
                 tracer.pathsTraced() / std::max(seconds, 1e-9), tracer.raysTraced() / std::max(seconds, 1e-9));
+    if (tracer.nonFiniteSamples() > 0)
+        log::warn("{} samples came out NaN or Inf and were counted as black: the image is biased there", tracer.nonFiniteSamples());
     std::printf("wrote:    %s, %s%s%s\n", out.string().c_str(), png.string().c_str(), opt.pfm.empty() ? "" : ", ", opt.pfm.c_str());
     return 0;
 }

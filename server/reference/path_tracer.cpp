@@ -49,6 +49,7 @@ glm::vec3 cosineSample(const glm::vec3& n, float u1, float u2) {
 struct PathTracer::Rng {
     uint64_t state;
     uint64_t rays = 0;
+    uint64_t nonFinite = 0;
     explicit Rng(uint64_t seed) : state(mix64(seed)) {}
     uint32_t next() {
         const uint64_t old = state;
@@ -206,8 +207,10 @@ glm::vec3 PathTracer::trace(float x, float y, Rng& rng) const {
     if (!embree_.intersect(cameraPosition_, dir, tMax_, hit)) return glm::vec3(0.0f);
     glm::vec3 l = reflected(hit, 1, rng);
     if (settings_.showEmission && settings_.direct) l += scene_.materials[hit.material].emission;
-    // A non-finite sample would poison the pixel forever: it counts as black.
-    return finite(l) ? l : glm::vec3(0.0f);
+    // A non-finite sample would poison the pixel forever: it counts as black, and is counted.
+    if (finite(l)) return l;
+    ++rng.nonFinite;
+    return glm::vec3(0.0f);
 }
 
 glm::vec3 PathTracer::samplePixel(float x, float y, uint64_t sampleIndex) const {
@@ -222,9 +225,9 @@ void PathTracer::renderPass(Accumulator& acc, uint32_t spp) const {
         acc.samples = 0;
         acc.sum.assign(static_cast<size_t>(acc.width) * acc.height, glm::dvec3(0.0));
     }
-    std::atomic<uint64_t> rays{0};
+    std::atomic<uint64_t> rays{0}, nonFinite{0};
     tbb::parallel_for(tbb::blocked_range2d<int>(0, acc.height, kTile, 0, acc.width, kTile), [&](const tbb::blocked_range2d<int>& r) {
-        uint64_t localRays = 0;
+        uint64_t localRays = 0, localNonFinite = 0;
         for (int py = r.rows().begin(); py != r.rows().end(); ++py) {
             for (int px = r.cols().begin(); px != r.cols().end(); ++px) {
                 glm::dvec3 sum(0.0);
@@ -239,14 +242,17 @@ void PathTracer::renderPass(Accumulator& acc, uint32_t spp) const {
                     Rng rng(mix64(settings_.seed) ^ mix64((static_cast<uint64_t>(py) << 32 | static_cast<uint32_t>(px)) ^ mix64(index + 1)));
                     sum += glm::dvec3(trace(px + jx, py + jy, rng));
                     localRays += rng.rays;
+                    localNonFinite += rng.nonFinite;
                 }
                 acc.sum[static_cast<size_t>(py) * acc.width + px] += sum;
             }
         }
         rays += localRays;
+        nonFinite += localNonFinite;
     });
     acc.samples += spp;
     rays_ += rays.load();
+    nonFinite_ += nonFinite.load();
     paths_ += static_cast<uint64_t>(acc.width) * acc.height * spp;
 }
 

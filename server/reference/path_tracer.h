@@ -63,6 +63,8 @@ public:
 
     uint64_t pathsTraced() const { return paths_; }
     uint64_t raysTraced() const { return rays_; }
+    // Samples that came out NaN or Inf and were counted as black: 0 unless something breaks down.
+    uint64_t nonFiniteSamples() const { return nonFinite_; }
     const RenderSettings& settings() const { return settings_; }
     float emissiveFlux() const { return emissiveFlux_; }
 
@@ -89,7 +91,7 @@ private:
     std::vector<EmissiveTriangle> emitters_;
     std::vector<float> emitterCdf_;  // by area * mean emission
     float emissiveFlux_ = 0.0f;      // [W], both sides
-    mutable uint64_t paths_ = 0, rays_ = 0;
+    mutable uint64_t paths_ = 0, rays_ = 0, nonFinite_ = 0;
 };
 
 // Relative mean squared error of `image` against `reference`, averaged over pixels and channels:
