@@ -1,0 +1,93 @@
+#pragma once
+// CPU light assignment into every potential cluster of a ClusterGrid (thesis §4.2, Paper V: "light
+// assignment is done up-front ... into all potential clusters"), and the tiled-shading baseline's
+// assignment into screen tiles bounded by a depth pre-pass (§5.2, steps 3-4).
+//
+// Output is two compact lists, built in two passes with no atomics (count, prefix sum, fill):
+//   ranges[cluster] = {offset, count} into `indices`;  indices = light numbers, grouped by cluster,
+//   ascending within a cluster. indices[0, globalCount) is the global list (directional lights), which
+//   every fragment shades before its cluster's list.
+// Both go to the GPU unchanged as integer textures (client/gl/cluster_textures.h).
+//
+// No fixed light cap: lists grow with the frame. Past `indexCapacity` (what the GPU's textures hold)
+// each over-full cluster keeps its most important lights (largest peak intensity) and the rest are
+// dropped; stats().droppedPairs says how many, and the first time it happens a warning is logged.
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "shared/cluster.h"
+#include "shared/light.h"
+
+namespace lw {
+
+struct ClusterRange {
+    uint32_t offset = 0;  // into ClusterLists::indices
+    uint32_t count = 0;
+};
+// One RG32UI texel per cluster.
+static_assert(sizeof(ClusterRange) == 8, "ClusterRange is one RG32UI texel");
+
+struct ClusterLists {
+    std::vector<ClusterRange> ranges;  // one per cluster (or tile)
+    std::vector<uint32_t> indices;     // one R32UI texel each
+    uint32_t globalCount = 0;
+};
+
+struct AssignStats {
+    uint64_t pairs = 0;         // light-cluster pairs found (before any drop)
+    uint64_t droppedPairs = 0;  // pairs dropped to fit indexCapacity
+    uint32_t lightsInView = 0;  // lights assigned to at least one cluster, plus global lights
+    uint32_t threads = 1;
+    size_t cpuBytes = 0;        // scratch + output held by the assigner and the lists it filled
+};
+
+class ClusterAssigner {
+public:
+    // threads: 0 = std::thread::hardware_concurrency(). Threads are used only where they pay (many lights).
+    explicit ClusterAssigner(unsigned threads = 0);
+
+    // Most indices the consumer can hold (e.g. texture width * max rows). Default: unlimited.
+    void setIndexCapacity(uint64_t maxIndices) { indexCapacity_ = maxIndices; }
+    // Below this many lights, one thread (spawning costs more than it saves).
+    void setParallelThreshold(size_t lights) { parallelThreshold_ = lights; }
+
+    // Assigns `lights` (world space) to every cluster of `grid` they may reach.
+    void assign(const ClusterGrid& grid, const glm::mat4& viewFromWorld, std::span<const Light> lights, ClusterLists& out);
+
+    // Tiled shading's assignment: `grid` from ClusterGrid::buildTiles, tile t's samples lie within view
+    // depths [tileDepthMin[t], tileDepthMax[t]] (min > max: the tile holds no surface, gets no lights).
+    void assignTiles(const ClusterGrid& grid, const std::vector<float>& tileDepthMin, const std::vector<float>& tileDepthMax,
+                     const glm::mat4& viewFromWorld, std::span<const Light> lights, ClusterLists& out);
+
+    const AssignStats& stats() const { return stats_; }
+
+private:
+    struct Worker {
+        std::vector<uint32_t> clusterIds;  // pass 1: clusters of each light, light after light
+        std::vector<uint32_t> lightEnds;   // end of each light's run in clusterIds
+        std::vector<uint32_t> counts;      // per cluster; becomes the write cursor after the prefix sum
+    };
+    void finishLists(std::span<const Light> lights, ClusterLists& out, unsigned workers);
+    void dropToCapacity(std::span<const Light> lights, ClusterLists& out);
+
+    unsigned threads_ = 1;
+    size_t parallelThreshold_ = 4096;
+    uint64_t indexCapacity_ = UINT64_MAX;
+    bool warnedDrop_ = false;
+    std::vector<Worker> workers_;
+    std::vector<uint32_t> globals_;
+    AssignStats stats_;
+};
+
+// Visits every cluster a view-space light may reach (sphere stepping through slices, tile rows and
+// tile columns, each step shrinking the sphere to its part inside the slab/wedge; then the cone and
+// half-space tests per cluster). Exposed for tests and the lighting-computation harness.
+template <class Fn>
+void forEachCluster(const ClusterGrid& grid, const ViewLight& light, Fn&& visit);
+
+}  // namespace lw
+
+#include "shared/cluster_assign_impl.h"
