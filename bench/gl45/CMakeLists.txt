@@ -1,1 +1,5 @@
-# benchmarks land here with their module
+# gl45_primitives_bench: Paper I primitives on GL 4.5 compute, timed with GL_TIME_ELAPSED queries.
+# Runs headless through EGL (device platform on NVIDIA). cub/ holds a CUDA twin for side-by-side figures
+# on the GPU machine; it is not built here (no CUDA): see the nvcc line at its top.
+add_executable(gl45_primitives_bench gl45_primitives_bench.cpp)
+target_link_libraries(gl45_primitives_bench PRIVATE lightwire_gl45 lightwire_warnings)

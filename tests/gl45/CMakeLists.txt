@@ -1,1 +1,8 @@
-# tests land here with their module
+# GPU tests of client/gl45 on a headless GL 4.5 core context (Mesa llvmpipe in CI, NVIDIA on the GPU
+# machine). The 2^26-element test is DISABLED_ (llvmpipe's 128 MiB SSBO limit stops at 2^25 elements);
+# run it on the GPU machine with --gtest_also_run_disabled_tests.
+add_executable(gl45_primitives_test gpu_primitives_test.cpp)
+target_link_libraries(gl45_primitives_test PRIVATE lightwire_gl45 GTest::gtest GTest::gtest_main lightwire_warnings)
+gtest_discover_tests(gl45_primitives_test PROPERTIES LABELS gpu TIMEOUT 300 DISCOVERY_TIMEOUT 60)
+
+lightwire_validate_shaders(TEST_NAME gl45_shaders_validate SOURCES ${LIGHTWIRE_GL45_SHADERS})

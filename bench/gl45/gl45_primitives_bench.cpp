@@ -1,0 +1,249 @@
+// gl45_primitives_bench: GPU times of the Paper I primitives (client/gl45) on a headless GL 4.5 context,
+// against a device-to-device copy (glCopyBufferSubData) as the bandwidth yardstick. Each figure is the
+// median of --runs GL_TIME_ELAPSED queries after one warm-up run; inputs are regenerated outside the
+// timed region. "GB/s" counts the bytes a single-pass method must move at least (copy: read + write;
+// compaction: read N, write the kept; scan: read + write; sort: read + write per 8-bit pass for
+// keys), so it compares with the copy row directly.
+//
+//   gl45_primitives_bench                         # N = 2^20 .. the largest that fits (2^28 on an H100)
+//   gl45_primitives_bench --min-log2 24 --max-log2 28 --runs 15 --ops copy,compact,scan,sort
+//   gl45_primitives_bench --workgroups 1056 --items 16 --radix-bits 8 --shared
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "client/gl/egl_context.h"
+#include "client/gl45/gpu_primitives.h"
+
+namespace {
+
+using lw::gl::Buffer;
+
+// GL_NVX_gpu_memory_info: free video memory in KiB (NVIDIA only); elsewhere the SSBO limit decides.
+constexpr GLenum kNvxAvailableVidmemKiB = 0x9049;
+
+struct Args {
+    int minLog2 = 20;
+    int maxLog2 = 0;  // 0: the largest that fits
+    int runs = 9;
+    std::string ops = "copy,compact,scan,sort,sortkv";
+    lw::gl45::PrimitivesOptions options;
+    bool verify = false;
+};
+
+[[noreturn]] void usage(const char* bad) {
+    std::fprintf(stderr,
+                 "gl45_primitives_bench: bad argument '%s'\n"
+                 "usage: gl45_primitives_bench [--min-log2 K] [--max-log2 K] [--runs R] [--ops copy,compact,scan,"
+                 "sort,sortkv]\n"
+                 "                             [--workgroups P] [--items I] [--radix-bits 4|8] [--shared] "
+                 "[--verify]\n",
+                 bad);
+    std::exit(2);
+}
+
+Args parse(int argc, char** argv) {
+    Args a;
+    for (int i = 1; i < argc; ++i) {
+        const std::string s = argv[i];
+        auto next = [&]() -> const char* {
+            if (i + 1 >= argc) usage(argv[i]);
+            return argv[++i];
+        };
+        auto number = [&](int lo, int hi) {
+            const char* v = next();
+            char* end = nullptr;
+            const long x = std::strtol(v, &end, 10);
+            if (end == v || *end != '\0' || x < lo || x > hi) usage(v);
+            return int(x);
+        };
+        if (s == "--min-log2") a.minLog2 = number(0, 31);
+        else if (s == "--max-log2") a.maxLog2 = number(0, 31);
+        else if (s == "--runs") a.runs = number(1, 1000);
+        else if (s == "--ops") a.ops = next();
+        else if (s == "--workgroups") a.options.maxWorkgroups = uint32_t(number(1, 65536));
+        else if (s == "--items") a.options.itemsPerThread = uint32_t(number(4, 32));
+        else if (s == "--radix-bits") a.options.radixBitsPerPass = uint32_t(number(4, 8));
+        else if (s == "--shared") a.options.forceSharedMemory = true;
+        else if (s == "--verify") a.verify = true;
+        else usage(argv[i]);
+    }
+    return a;
+}
+
+bool wants(const Args& a, const char* op) {
+    const std::string list = "," + a.ops + ",";
+    return list.find(std::string(",") + op + ",") != std::string::npos;
+}
+
+Buffer makeBuffer(size_t elements) {
+    return lw::gl45::createBuffer(elements * 4);
+}
+
+// Median GPU milliseconds of `body`, with `prepare` run (untimed) before each run.
+// llvmpipe answers GL_TIME_ELAPSED with ~0: then the wall time (glFinish to glFinish) stands in.
+template <class Prepare, class Body>
+double timeGpu(int runs, Prepare prepare, Body body) {
+    lw::gl::Query query = lw::gl::Query::create();
+    std::vector<double> ms, wall;
+    for (int r = -1; r < runs; ++r) {  // r = -1: warm-up (program compile, buffer growth)
+        prepare();
+        glFinish();
+        const auto start = std::chrono::steady_clock::now();
+        glBeginQuery(GL_TIME_ELAPSED, query.handle());
+        body();
+        glEndQuery(GL_TIME_ELAPSED);
+        glFinish();
+        const auto end = std::chrono::steady_clock::now();
+        GLuint64 ns = 0;
+        glGetQueryObjectui64v(query.handle(), GL_QUERY_RESULT, &ns);
+        if (r >= 0) {
+            ms.push_back(double(ns) * 1e-6);
+            wall.push_back(std::chrono::duration<double, std::milli>(end - start).count());
+        }
+    }
+    std::sort(ms.begin(), ms.end());
+    std::sort(wall.begin(), wall.end());
+    // (llvmpipe's "elapsed" is ~0: a real GPU's is never below 1 % of the glFinish-bounded wall time here)
+    const double gpu = ms[ms.size() / 2], cpu = wall[wall.size() / 2];
+    return gpu >= 0.01 * cpu ? gpu : cpu;
+}
+
+void row(const char* op, size_t n, double ms, double bytes, size_t temp) {
+    std::printf("%-14s 2^%-3d %11zu %10.4f %9.2f %9.1f %14zu\n", op, int(std::lround(std::log2(double(n)))), n, ms,
+                double(n) / (ms * 1e6), bytes / (ms * 1e6), temp);
+    std::fflush(stdout);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    const Args args = parse(argc, argv);
+    std::string error;
+    auto ctx = lw::gl::EglContext::createHeadless(lw::gl::Api::Gl45Core, error);
+    if (!ctx) {
+        std::fprintf(stderr, "gl45_primitives_bench: no headless GL 4.5 context: %s\n", error.c_str());
+        return 1;
+    }
+    auto prims = lw::gl45::GpuPrimitives::create(error, args.options);
+    if (!prims) {
+        std::fprintf(stderr, "gl45_primitives_bench: %s\n", error.c_str());
+        return 1;
+    }
+    std::printf("context: %s\nprimitives: %s\n", ctx->description().c_str(), prims->description().c_str());
+
+    // The largest N that fits: the SSBO binding limit, and (NVIDIA) free memory for in + out + the sort's
+    // ping-pong keys and values + a pristine copy of the keys: 6 buffers of N.
+    int maxLog2 = args.maxLog2;
+    if (maxLog2 == 0) {
+        // Software rasterisers (CI) would take minutes per row past 2^22.
+        maxLog2 = ctx->glRenderer().find("llvmpipe") != std::string::npos ? std::max(22, args.minLog2) : 28;
+        while (maxLog2 > args.minLog2 && (size_t(1) << maxLog2) > prims->maxElements()) --maxLog2;
+        if (ctx->hasExtension("GL_NVX_gpu_memory_info")) {
+            GLint freeKiB = 0;
+            glGetIntegerv(kNvxAvailableVidmemKiB, &freeKiB);
+            while (maxLog2 > args.minLog2 && 6.0 * 4.0 * double(size_t(1) << maxLog2) > 0.9 * 1024.0 * freeKiB)
+                --maxLog2;
+        }
+    }
+    std::printf("runs: median of %d after 1 warm-up; N = 2^%d .. 2^%d\n\n", args.runs, args.minLog2, maxLog2);
+    std::printf("%-14s %-5s %11s %10s %9s %9s %14s\n", "op", "N", "elements", "ms", "Gelem/s", "GB/s", "temp bytes");
+
+    const size_t maxN = size_t(1) << maxLog2;
+    Buffer a = makeBuffer(maxN), b = makeBuffer(maxN), pristine = makeBuffer(maxN);
+    Buffer values = wants(args, "sortkv") ? makeBuffer(maxN) : Buffer();
+    Buffer count = makeBuffer(4);
+    std::mt19937 rng(1234);
+
+    int failures = 0;
+    for (int k = args.minLog2; k <= maxLog2; ++k) {
+        const size_t n = size_t(1) << k;
+        const auto n32 = uint32_t(n);
+        if (wants(args, "copy")) {
+            const double ms = timeGpu(args.runs, [] {}, [&] {
+                glCopyNamedBufferSubData(a.handle(), b.handle(), 0, 0, GLsizeiptr(n * 4));
+            });
+            row("copy", n, ms, 8.0 * double(n), 0);
+        }
+        if (wants(args, "compact")) {
+            // 50 % kept: zero or a nonzero key, at random.
+            std::vector<uint32_t> host(n);
+            for (auto& x : host) x = (rng() & 1u) != 0 ? (rng() | 1u) : 0u;
+            glNamedBufferSubData(a.handle(), 0, GLsizeiptr(n * 4), host.data());
+            const size_t kept = size_t(std::count_if(host.begin(), host.end(), [](uint32_t x) { return x != 0; }));
+            const double ms = timeGpu(args.runs, [] {}, [&] { prims->compact(a, b, n32, nullptr, count, 0); });
+            row("compact 50%", n, ms, 4.0 * double(n + kept), prims->temporaryBytes(lw::gl45::GpuPrimitives::Op::Compact, n32));
+            if (args.verify) {
+                uint32_t m = 0;
+                glGetNamedBufferSubData(count.handle(), 0, 4, &m);
+                std::vector<uint32_t> got(kept);
+                glGetNamedBufferSubData(b.handle(), 0, GLsizeiptr(kept * 4), got.data());
+                size_t j = 0;
+                bool ok = m == kept;
+                for (size_t i = 0; ok && i < n; ++i)
+                    if (host[i] != 0) ok = got[j++] == host[i];
+                if (!ok) {
+                    std::printf("  VERIFY FAILED: compaction\n");
+                    ++failures;
+                }
+            }
+        }
+        if (wants(args, "scan")) {
+            std::vector<uint32_t> host(n);
+            for (auto& x : host) x = rng() & 0xffu;
+            glNamedBufferSubData(a.handle(), 0, GLsizeiptr(n * 4), host.data());
+            const double ms = timeGpu(args.runs, [] {}, [&] { prims->exclusiveScan(a, b, n32); });
+            row("exclusive scan", n, ms, 8.0 * double(n), prims->temporaryBytes(lw::gl45::GpuPrimitives::Op::Scan, n32));
+            if (args.verify) {
+                std::vector<uint32_t> got(n);
+                glGetNamedBufferSubData(b.handle(), 0, GLsizeiptr(n * 4), got.data());
+                uint32_t s = 0;
+                bool ok = true;
+                for (size_t i = 0; ok && i < n; ++i) {
+                    ok = got[i] == s;
+                    s += host[i];
+                }
+                if (!ok) {
+                    std::printf("  VERIFY FAILED: scan\n");
+                    ++failures;
+                }
+            }
+        }
+        for (const bool kv : {false, true}) {
+            if (!wants(args, kv ? "sortkv" : "sort")) continue;
+            std::vector<uint32_t> host(n);
+            for (auto& x : host) x = rng();
+            glNamedBufferSubData(pristine.handle(), 0, GLsizeiptr(n * 4), host.data());
+            const double ms = timeGpu(
+                args.runs,
+                [&] { glCopyNamedBufferSubData(pristine.handle(), a.handle(), 0, 0, GLsizeiptr(n * 4)); },
+                [&] { prims->radixSort(a, kv ? &values : nullptr, n32, 32); });
+            row(kv ? "sort k+v u32" : "sort keys u32", n, ms, (kv ? 64.0 : 32.0) * double(n),
+                prims->temporaryBytes(kv ? lw::gl45::GpuPrimitives::Op::RadixSortWithValues
+                                         : lw::gl45::GpuPrimitives::Op::RadixSort,
+                                      n32));
+            if (args.verify) {
+                std::vector<uint32_t> got(n);
+                glGetNamedBufferSubData(a.handle(), 0, GLsizeiptr(n * 4), got.data());
+                std::sort(host.begin(), host.end());
+                if (got != host) {
+                    std::printf("  VERIFY FAILED: sort\n");
+                    ++failures;
+                }
+            }
+        }
+    }
+    std::printf("\nGB/s: minimal bytes moved / time (copy, scan: 8 B/elem; compaction: 4 B read + 4 B per kept;\n"
+                "sort: 4 passes x (read + write) of the 8-bit-digit onesweep lower bound, 32 B/elem keys, 64 k+v)\n");
+    if (failures != 0) {
+        std::printf("%d verification failures\n", failures);
+        return 1;
+    }
+    return 0;
+}

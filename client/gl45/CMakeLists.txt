@@ -1,0 +1,15 @@
+# Desktop GL 4.5 compute techniques (DESIGN.md, gl45 path). Every TU here is a desktop one: LW_GL_DESKTOP
+# makes client/gl/gl.h pick <GL/glcorearb.h> (libOpenGL exports the 4.5 entry points, no loader).
+set(LIGHTWIRE_GL45_SHADERS
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/primitives.comp
+)
+set(LIGHTWIRE_GL45_SHADERS ${LIGHTWIRE_GL45_SHADERS} CACHE INTERNAL "GLSL 4.50 compute shaders of the gl45 path")
+
+add_library(lightwire_gl45 STATIC
+  gpu_primitives.cpp
+)
+target_compile_definitions(lightwire_gl45 PUBLIC LW_GL_DESKTOP)
+target_link_libraries(lightwire_gl45 PUBLIC lightwire_gl OpenGL::OpenGL PRIVATE lightwire_warnings)
+lightwire_embed_shaders(TARGET lightwire_gl45
+  OUTPUT_HEADER ${CMAKE_BINARY_DIR}/generated/client/gl45/gl45_shaders_embedded.h
+  SOURCES ${LIGHTWIRE_GL45_SHADERS})

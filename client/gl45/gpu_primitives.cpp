@@ -1,0 +1,464 @@
+#include "client/gl45/gpu_primitives.h"
+
+#include <algorithm>
+#include <utility>
+
+#include <fmt/format.h>
+
+#include "client/gl/gl_caps.h"
+#include "client/gl/shader.h"
+#include "shared/log.h"
+#include "gl45_shaders_embedded.h"
+
+namespace lw::gl45 {
+
+namespace {
+
+// Kernel ids and predicates: the #defines of primitives.comp.
+enum Kernel : int {
+    kReduce = 1,
+    kScan = 2,
+    kSplit = 3,
+    kRadixCount = 4,
+    kRadixScatter = 5,
+    kSegReduce = 6,
+    kSegFixup = 7,
+};
+enum Pred : int { kPredFlags = 0, kPredNonZero = 1, kPredBitClear = 2, kPredHead = 3, kPredNone = 4 };
+
+constexpr uint32_t kModeInclusive = 1;
+constexpr uint32_t kModeAddBase = 2;
+constexpr uint32_t kModeWriteTotal = 4;
+
+// The shader's element is a tightly packed u32 (std430 uint[] has a 4-byte stride) and its vector loads
+// are uvec4: buffers are read from offset 0, so the 16-byte alignment holds.
+constexpr size_t kElementBytes = sizeof(uint32_t);
+static_assert(kElementBytes == 4u, "u32 elements are what primitives.comp declares");
+// Radix counts: 2^8 digits per chunk at most (RADIX in primitives.comp).
+constexpr uint32_t kMaxRadix = 256;
+// The workgroup is 256 threads: a multiple of 16 for the two-level shared scan (sScanB has WG/16 + 1
+// words), 8 warps of 32 on NVIDIA. The shared-memory budget below assumes it.
+constexpr uint32_t kWorkgroupSize = 256;
+
+// Constants of GL_KHR_shader_subgroup and GL_NV_shader_thread_group (not all headers carry them).
+constexpr GLenum kSubgroupSize = 0x9532;
+constexpr GLenum kSubgroupStages = 0x9533;
+constexpr GLenum kSubgroupFeatures = 0x9534;
+constexpr GLint kSubgroupFeatureArithmetic = 0x4;
+constexpr GLint kComputeStageBit = 0x20;
+
+// Inserts `defines` after the first line (#version) of `source`.
+std::string withDefines(const char* source, const std::string& defines) {
+    std::string text(source);
+    const size_t eol = text.find('\n');
+    text.insert(eol == std::string::npos ? text.size() : eol + 1, defines);
+    return text;
+}
+
+uint32_t divUp(uint32_t a, uint32_t b) { return (a + b - 1) / b; }
+
+// Asks the GPU for its SM count (gl_SMCountNV): with P a multiple of it every SM gets the same number of
+// equal chunks, so no SM idles through a last, partial wave.
+uint32_t nvidiaSmCount() {
+    std::string error;
+    gl::Program program = gl::compileComputeProgram(R"(#version 450
+#extension GL_NV_shader_thread_group : require
+layout(local_size_x = 1) in;
+layout(std430, binding = 0) writeonly buffer Out { uint smCount; };
+void main() { smCount = gl_SMCountNV; }
+)",
+                                                    "sm_count.comp", error);
+    if (!program) return 0;
+    gl::Buffer buffer = createBuffer(sizeof(uint32_t), GL_DYNAMIC_READ);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, buffer.handle());
+    glUseProgram(program.handle());
+    glDispatchCompute(1, 1, 1);
+    glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
+    uint32_t sms = 0;
+    glGetNamedBufferSubData(buffer.handle(), 0, sizeof(uint32_t), &sms);
+    glUseProgram(0);
+    return sms;
+}
+
+}  // namespace
+
+gl::Buffer createBuffer(size_t bytes, GLenum usage) {
+    GLuint name = 0;
+    glCreateBuffers(1, &name);
+    gl::Buffer buffer(name);
+    glNamedBufferData(name, GLsizeiptr(std::max<size_t>(bytes, 4)), nullptr, usage);
+    return buffer;
+}
+
+std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const PrimitivesOptions& options) {
+    error.clear();
+    if (gl::currentIsEs() || gl::currentVersion() < 43) {
+        error = fmt::format("GpuPrimitives: needs a desktop GL 4.3+ context with compute shaders, the current one "
+                            "is '{}'",
+                            reinterpret_cast<const char*>(glGetString(GL_VERSION)));
+        return nullptr;
+    }
+    std::unique_ptr<GpuPrimitives> p(new GpuPrimitives());
+    p->wg_ = kWorkgroupSize;
+
+    GLint sharedBytes = 0;
+    glGetIntegerv(GL_MAX_COMPUTE_SHARED_MEMORY_SIZE, &sharedBytes);
+    // The radix scatter with values stages 2 * 256 * ITEMS words plus 2 KiB of digit bases and 1 KiB of
+    // scan scratch: ITEMS = 16 needs 35 KiB (NVIDIA gives 48 KiB to GL), ITEMS = 8 needs 20 KiB (GL's
+    // guaranteed minimum is 32 KiB, llvmpipe's too).
+    p->items_ = options.itemsPerThread != 0 ? options.itemsPerThread : (sharedBytes >= 48 * 1024 ? 16u : 8u);
+    if (p->items_ % 4 != 0 || p->items_ > 32 ||
+        size_t(2 * kWorkgroupSize * p->items_ + 3 * kMaxRadix) * 4 > size_t(sharedBytes)) {
+        error = fmt::format("GpuPrimitives: itemsPerThread = {} must be a multiple of 4, <= 32, and fit {} bytes "
+                            "of shared memory",
+                            p->items_, sharedBytes);
+        return nullptr;
+    }
+    if (options.radixBitsPerPass != 4 && options.radixBitsPerPass != 8) {
+        error = fmt::format("GpuPrimitives: radixBitsPerPass = {}, expected 4 or 8", options.radixBitsPerPass);
+        return nullptr;
+    }
+    p->radixBits_ = options.radixBitsPerPass;
+
+    GLint64 maxBlock = 0;
+    glGetInteger64v(GL_MAX_SHADER_STORAGE_BLOCK_SIZE, &maxBlock);
+    p->maxElements_ = uint32_t(std::min<GLint64>(maxBlock / GLint64(kElementBytes), GLint64(UINT32_MAX) - 1));
+
+    if (!options.forceSharedMemory && gl::currentHasExtension("GL_KHR_shader_subgroup")) {
+        GLint size = 0, stages = 0, features = 0;
+        glGetIntegerv(kSubgroupSize, &size);
+        glGetIntegerv(kSubgroupStages, &stages);
+        glGetIntegerv(kSubgroupFeatures, &features);
+        // blockExclusiveScan keeps WG/16 + 1 subgroup sums: subgroups narrower than 16 take the fallback.
+        if (size >= 16 && (stages & kComputeStageBit) != 0 && (features & kSubgroupFeatureArithmetic) != 0) {
+            p->useSubgroups_ = true;
+            p->subgroupSize_ = uint32_t(size);
+        }
+    }
+    if (options.maxWorkgroups != 0) {
+        p->maxGroups_ = options.maxWorkgroups;
+    } else {
+        const uint32_t sms = gl::currentHasExtension("GL_NV_shader_thread_group") ? nvidiaSmCount() : 0;
+        p->maxGroups_ = sms != 0 ? 8 * sms : 1024;
+    }
+    // One tile of the in-place step-2 scan must cover P comfortably, and the radix counts (256 * P) must
+    // stay one scan's worth: P <= 2^16.
+    p->maxGroups_ = std::clamp<uint32_t>(p->maxGroups_, 1, 65536);
+
+    // Compile the scan now so a broken driver shows at create(), not in the middle of a frame; a
+    // subgroup variant that does not compile falls back to shared memory.
+    if (!p->program(kScan)) {
+        if (p->useSubgroups_) {
+            lw::log::warn("GpuPrimitives: subgroup variant failed to compile; using the shared-memory scan");
+            p->useSubgroups_ = false;
+            p->programs_.clear();
+        }
+        if (!p->program(kScan)) {
+            error = "GpuPrimitives: primitives.comp failed to compile (see log)";
+            return nullptr;
+        }
+    }
+    lw::log::debug("GpuPrimitives: {}", p->description());
+    return p;
+}
+
+GpuPrimitives::~GpuPrimitives() = default;
+
+std::string GpuPrimitives::description() const {
+    return fmt::format("tile {}x{}, P <= {}, {}, radix {} bits/pass, max {} elements", wg_, items_, maxGroups_,
+                       useSubgroups_ ? fmt::format("subgroup arithmetic ({} wide)", subgroupSize_)
+                                     : std::string("shared-memory scan"),
+                       radixBits_, maxElements_);
+}
+
+const gl::Program& GpuPrimitives::program(int kernel, int pred, bool values, bool writeInvalid, int segOp) {
+    const uint64_t key = uint64_t(kernel) | uint64_t(pred) << 8 | uint64_t(values) << 16 |
+                         uint64_t(writeInvalid) << 17 | uint64_t(segOp) << 18;
+    auto it = programs_.find(key);
+    if (it != programs_.end()) return it->second;
+    const std::string defines =
+        fmt::format("#define KERNEL {}\n#define WG {}\n#define ITEMS {}\n#define USE_SUBGROUP {}\n#define PRED {}\n"
+                    "#define HAS_VALUES {}\n#define SPLIT_WRITE_INVALID {}\n#define SEG_OP {}\n",
+                    kernel, wg_, items_, useSubgroups_ ? 1 : 0, pred, values ? 1 : 0, writeInvalid ? 1 : 0, segOp);
+    std::string error;
+    gl::Program prog = gl::compileComputeProgram(withDefines(kShader_primitives_comp, defines),
+                                                 fmt::format("primitives.comp[kernel {}, pred {}, values {}]",
+                                                             kernel, pred, values ? 1 : 0),
+                                                 error);
+    if (!prog) lw::log::error("{}", error);
+    return programs_.emplace(key, std::move(prog)).first->second;
+}
+
+GpuPrimitives::Plan GpuPrimitives::plan(uint32_t n) const {
+    Plan p;
+    const uint32_t tiles = divUp(n, wg_ * items_);
+    const uint32_t groups = std::min(std::max(tiles, 1u), maxGroups_);
+    p.chunkTiles = divUp(std::max(tiles, 1u), groups);
+    // No workgroup without a tile: P = the chunks actually needed.
+    p.groups = divUp(std::max(tiles, 1u), p.chunkTiles);
+    return p;
+}
+
+void GpuPrimitives::ensure(gl::Buffer& buffer, size_t& capacity, size_t bytes) {
+    if (buffer && capacity >= bytes) return;
+    // Grow by half again, so a slowly growing n does not reallocate every call.
+    const size_t size = std::max(bytes, capacity + capacity / 2);
+    buffer = gl::Buffer();  // free the old one first: at 2^28 elements each is a GiB
+    buffer = createBuffer(size);
+    capacity = size;
+}
+
+bool GpuPrimitives::checkSize(const gl::Buffer& buffer, uint32_t n, const char* what, const char* call) const {
+    if (!buffer) {
+        lw::log::error("GpuPrimitives::{}: {} buffer is empty", call, what);
+        return false;
+    }
+    GLint64 size = 0;
+    glGetNamedBufferParameteri64v(buffer.handle(), GL_BUFFER_SIZE, &size);
+    if (size < GLint64(n) * GLint64(kElementBytes)) {
+        lw::log::error("GpuPrimitives::{}: {} buffer holds {} bytes, {} elements need {}", call, what, size, n,
+                       uint64_t(n) * kElementBytes);
+        return false;
+    }
+    if (n > maxElements_) {
+        lw::log::error("GpuPrimitives::{}: n = {} exceeds this GPU's {} elements per SSBO binding", call, n,
+                       maxElements_);
+        return false;
+    }
+    return true;
+}
+
+void GpuPrimitives::dispatch(const gl::Program& prog, const Plan& p, uint32_t n, uint32_t shift, uint32_t mode,
+                             uint32_t totalIndex, uint32_t digitBits, uint32_t groups) {
+    const GLuint h = prog.handle();
+    glUseProgram(h);
+    glProgramUniform1ui(h, 0, n);
+    glProgramUniform1ui(h, 1, p.chunkTiles);
+    glProgramUniform1ui(h, 2, shift);
+    glProgramUniform1ui(h, 3, p.groups);
+    glProgramUniform1ui(h, 4, mode);
+    glProgramUniform1ui(h, 5, totalIndex);
+    glProgramUniform1ui(h, 6, digitBits);
+    glDispatchCompute(groups, 1, 1);
+    // Every pass reads what the one before wrote, as SSBO.
+    glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+}
+
+void GpuPrimitives::scan(const gl::Buffer& in, gl::Buffer& out, uint32_t n, bool inclusive) {
+    const Plan p = plan(n);
+    ensure(partials_, partialsBytes_, (2 * size_t(p.groups) + 2) * kElementBytes);
+    // Step 1: chunk sums.
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, in.handle());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, partials_.handle());
+    dispatch(program(kReduce, kPredNone), p, n, 0, 0, 0, 0, p.groups);
+    // Step 2: one workgroup scans the P sums in place; the grand total lands at partials_[P].
+    const Plan one{1, divUp(p.groups, wg_ * items_)};
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, partials_.handle());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, partials_.handle());
+    dispatch(program(kScan), one, p.groups, 0, kModeWriteTotal, p.groups, 0, 1);
+    // Step 3: each chunk scanned from its offset.
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, in.handle());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, out.handle());
+    dispatch(program(kScan), p, n, 0, kModeAddBase | (inclusive ? kModeInclusive : 0), 0, 0, p.groups);
+}
+
+void GpuPrimitives::exclusiveScan(const gl::Buffer& in, gl::Buffer& out, uint32_t n) {
+    if (n == 0 || !checkSize(in, n, "input", "exclusiveScan") || !checkSize(out, n, "output", "exclusiveScan"))
+        return;
+    scan(in, out, n, false);
+    glMemoryBarrier(GL_ALL_BARRIER_BITS);
+}
+
+void GpuPrimitives::inclusiveScan(const gl::Buffer& in, gl::Buffer& out, uint32_t n) {
+    if (n == 0 || !checkSize(in, n, "input", "inclusiveScan") || !checkSize(out, n, "output", "inclusiveScan"))
+        return;
+    scan(in, out, n, true);
+    glMemoryBarrier(GL_ALL_BARRIER_BITS);
+}
+
+GpuPrimitives::Plan GpuPrimitives::countAndScan(const gl::Buffer& keys, const gl::Buffer* flags, uint32_t n, int pred,
+                                                uint32_t bit) {
+    const Plan p = plan(n);
+    ensure(partials_, partialsBytes_, (2 * size_t(p.groups) + 2) * kElementBytes);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, keys.handle());
+    if (flags != nullptr) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 5, flags->handle());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, partials_.handle());
+    dispatch(program(kReduce, pred), p, n, bit, 0, 0, 0, p.groups);
+    const Plan one{1, divUp(p.groups, wg_ * items_)};
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, partials_.handle());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, partials_.handle());
+    dispatch(program(kScan), one, p.groups, 0, kModeWriteTotal, p.groups, 0, 1);
+    return p;
+}
+
+uint32_t GpuPrimitives::readPartial(uint32_t index) {
+    glMemoryBarrier(GL_ALL_BARRIER_BITS);
+    uint32_t value = 0;
+    glGetNamedBufferSubData(partials_.handle(), GLintptr(index) * GLintptr(kElementBytes), kElementBytes, &value);
+    return value;
+}
+
+void GpuPrimitives::compact(const gl::Buffer& in, gl::Buffer& out, uint32_t n, const gl::Buffer* flags,
+                            gl::Buffer& countOut, size_t countOffset) {
+    if (n == 0) {
+        const uint32_t zero = 0;
+        glNamedBufferSubData(countOut.handle(), GLintptr(countOffset), kElementBytes, &zero);
+        return;
+    }
+    if (!checkSize(in, n, "input", "compact") || !checkSize(out, n, "output", "compact") ||
+        (flags != nullptr && !checkSize(*flags, n, "flags", "compact")))
+        return;
+    const int pred = flags != nullptr ? kPredFlags : kPredNonZero;
+    const Plan p = countAndScan(in, flags, n, pred, 0);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, in.handle());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, out.handle());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, partials_.handle());
+    if (flags != nullptr) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 5, flags->handle());
+    dispatch(program(kSplit, pred), p, n, 0, 0, p.groups, 0, p.groups);
+    glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
+    glCopyNamedBufferSubData(partials_.handle(), countOut.handle(), GLintptr(p.groups) * GLintptr(kElementBytes),
+                             GLintptr(countOffset), kElementBytes);
+    glMemoryBarrier(GL_ALL_BARRIER_BITS);
+}
+
+uint32_t GpuPrimitives::compact(const gl::Buffer& in, gl::Buffer& out, uint32_t n, const gl::Buffer* flags) {
+    if (n == 0) return 0;
+    if (!checkSize(in, n, "input", "compact") || !checkSize(out, n, "output", "compact") ||
+        (flags != nullptr && !checkSize(*flags, n, "flags", "compact")))
+        return 0;
+    const int pred = flags != nullptr ? kPredFlags : kPredNonZero;
+    const Plan p = countAndScan(in, flags, n, pred, 0);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, in.handle());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, out.handle());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, partials_.handle());
+    if (flags != nullptr) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 5, flags->handle());
+    dispatch(program(kSplit, pred), p, n, 0, 0, p.groups, 0, p.groups);
+    return readPartial(p.groups);
+}
+
+uint32_t GpuPrimitives::split(const gl::Buffer& keys, const gl::Buffer* values, gl::Buffer& outKeys,
+                              gl::Buffer* outValues, uint32_t n, const SplitPredicate& predicate) {
+    if (n == 0) return 0;
+    if ((values == nullptr) != (outValues == nullptr)) {
+        lw::log::error("GpuPrimitives::split: values and outValues must both be given or both be null");
+        return 0;
+    }
+    if (!checkSize(keys, n, "keys", "split") || !checkSize(outKeys, n, "outKeys", "split") ||
+        (values != nullptr && (!checkSize(*values, n, "values", "split") ||
+                               !checkSize(*outValues, n, "outValues", "split"))) ||
+        (predicate.flags != nullptr && !checkSize(*predicate.flags, n, "flags", "split")))
+        return 0;
+    if (predicate.flags == nullptr && predicate.bit > 31) {
+        lw::log::error("GpuPrimitives::split: bit = {}, expected 0..31", predicate.bit);
+        return 0;
+    }
+    const int pred = predicate.flags != nullptr ? kPredFlags : kPredBitClear;
+    const Plan p = countAndScan(keys, predicate.flags, n, pred, predicate.bit);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, keys.handle());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, outKeys.handle());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, partials_.handle());
+    if (values != nullptr) {
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, values->handle());
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 3, outValues->handle());
+    }
+    if (predicate.flags != nullptr) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 5, predicate.flags->handle());
+    dispatch(program(kSplit, pred, values != nullptr, true), p, n, predicate.bit, 0, p.groups, 0, p.groups);
+    return readPartial(p.groups);
+}
+
+void GpuPrimitives::radixSort(gl::Buffer& keys, gl::Buffer* values, uint32_t n, uint32_t bits) {
+    if (n <= 1) return;
+    if (bits == 0 || bits > 32) {
+        lw::log::error("GpuPrimitives::radixSort: bits = {}, expected 1..32", bits);
+        return;
+    }
+    if (!checkSize(keys, n, "keys", "radixSort") || (values != nullptr && !checkSize(*values, n, "values", "radixSort")))
+        return;
+    const Plan p = plan(n);
+    ensure(sortKeys_, sortKeysBytes_, size_t(n) * kElementBytes);
+    if (values != nullptr) ensure(sortValues_, sortValuesBytes_, size_t(n) * kElementBytes);
+    ensure(counts_, countsBytes_, size_t(kMaxRadix) * p.groups * kElementBytes);
+
+    GLuint srcK = keys.handle(), dstK = sortKeys_.handle();
+    GLuint srcV = values != nullptr ? values->handle() : 0, dstV = values != nullptr ? sortValues_.handle() : 0;
+    const gl::Program& count = program(kRadixCount);
+    const gl::Program& scatter = program(kRadixScatter, kPredNone, values != nullptr);
+    for (uint32_t shift = 0; shift < bits; shift += radixBits_) {
+        const uint32_t digitBits = std::min(radixBits_, bits - shift);
+        const uint32_t digits = 1u << digitBits;
+        // Step 1: per-chunk digit histograms, digit-major.
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, srcK);
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, counts_.handle());
+        dispatch(count, p, n, shift, 0, 0, digitBits, p.groups);
+        // Step 2: one exclusive scan over digits * P counts (itself Paper I's scan, O(P) temporaries).
+        scan(counts_, counts_, digits * p.groups, false);
+        // Step 3: the multi-way split.
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, srcK);
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, dstK);
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, counts_.handle());
+        if (values != nullptr) {
+            glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, srcV);
+            glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 3, dstV);
+        }
+        dispatch(scatter, p, n, shift, 0, 0, digitBits, p.groups);
+        std::swap(srcK, dstK);
+        std::swap(srcV, dstV);
+    }
+    // An odd number of passes leaves the result in the ping-pong buffers (never for 32 bits).
+    if (srcK != keys.handle()) {
+        glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
+        glCopyNamedBufferSubData(srcK, keys.handle(), 0, 0, GLsizeiptr(n) * GLsizeiptr(kElementBytes));
+        if (values != nullptr)
+            glCopyNamedBufferSubData(srcV, values->handle(), 0, 0, GLsizeiptr(n) * GLsizeiptr(kElementBytes));
+    }
+    glMemoryBarrier(GL_ALL_BARRIER_BITS);
+}
+
+uint32_t GpuPrimitives::reduceByKey(const gl::Buffer& keys, const gl::Buffer& values, gl::Buffer& outKeys,
+                                    gl::Buffer& outValues, uint32_t n, ReduceOp op) {
+    if (n == 0) return 0;
+    if (!checkSize(keys, n, "keys", "reduceByKey") || !checkSize(values, n, "values", "reduceByKey") ||
+        !checkSize(outKeys, n, "outKeys", "reduceByKey") || !checkSize(outValues, n, "outValues", "reduceByKey"))
+        return 0;
+    const int segOp = op == ReduceOp::Sum ? 0 : op == ReduceOp::Min ? 1 : 2;
+    // Steps 1-2: segment heads per chunk, scanned: chunk g's first segment index.
+    const Plan p = countAndScan(keys, nullptr, n, kPredHead, 0);
+    // Step 3: reduce each chunk; leads at partials_[P + 1 + g].
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, keys.handle());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, values.handle());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, outKeys.handle());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 3, outValues.handle());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, partials_.handle());
+    dispatch(program(kSegReduce, kPredNone, true, false, segOp), p, n, 0, 0, p.groups, 0, p.groups);
+    // Step 4: segments running across chunks take the leads of the chunks they cover.
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 6, outValues.handle());
+    dispatch(program(kSegFixup, kPredNone, true, false, segOp), p, n, 0, 0, p.groups, 0, divUp(p.groups, wg_));
+    return readPartial(p.groups);
+}
+
+size_t GpuPrimitives::temporaryBytes(Op op, uint32_t n) const {
+    const Plan p = plan(n);
+    const size_t partials = (2 * size_t(p.groups) + 2) * kElementBytes;
+    switch (op) {
+        case Op::Scan:
+        case Op::Compact:
+        case Op::Split:
+        case Op::ReduceByKey: return partials;
+        case Op::RadixSort:
+        case Op::RadixSortWithValues: {
+            const size_t counts = size_t(1u << radixBits_) * p.groups * kElementBytes;
+            // The counts' own scan needs partials for (radix * P) elements.
+            const Plan pc = plan(uint32_t((1u << radixBits_) * p.groups));
+            const size_t countPartials = std::max(partials, (2 * size_t(pc.groups) + 2) * kElementBytes);
+            const size_t pingPong = size_t(n) * kElementBytes * (op == Op::RadixSortWithValues ? 2 : 1);
+            return counts + countPartials + pingPong;
+        }
+    }
+    return 0;
+}
+
+size_t GpuPrimitives::allocatedBytes() const {
+    return partialsBytes_ + countsBytes_ + sortKeysBytes_ + sortValuesBytes_;
+}
+
+}  // namespace lw::gl45

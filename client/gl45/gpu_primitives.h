@@ -1,0 +1,146 @@
+#pragma once
+// GPU parallel primitives on desktop GL 4.5 compute, after Paper I (thesis §2, §2.1): stream compaction,
+// stream split, exclusive/inclusive scan, segmented reduction (reduce by key) and an LSD radix sort
+// built on a multi-way split. Every operation follows Paper I's three steps: each workgroup counts its
+// own contiguous chunk serially, one small scan runs over the P per-workgroup totals, then each
+// workgroup writes its chunk. Temporary storage is O(P) (P = workgroups, about a thousand), not O(N),
+// except for the radix sort's second key/value buffer; every output keeps input order (stable).
+//
+// All buffers hold u32 elements, tightly packed from offset 0. Input and output buffers must hold at
+// least n elements; the call checks and logs an error (doing nothing) when one is too small. Input and
+// output must be different buffers. Calls are ordinary GL commands on the current context: they are
+// queued, not waited for, except those that return a count (they read it back and so wait). Buffers
+// written by a call are ready for any later GL command that reads them as SSBOs or through
+// glGetBufferSubData / glCopyBufferSubData / mapping (the call ends with the matching barriers).
+//
+//   std::string error;
+//   auto prims = GpuPrimitives::create(error);       // a GL 4.3+ context must be current
+//   prims->exclusiveScan(in, out, n);
+//   uint32_t kept = prims->compact(in, out, n);      // keeps in[i] != 0
+//   prims->radixSort(keys, &values, n);              // in place, 32-bit keys
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+
+#include "client/gl/gl_objects.h"
+
+namespace lw::gl45 {
+
+struct PrimitivesOptions {
+    // P, the most workgroups (chunks) one pass uses; 0 picks it from the GPU (8 per SM where
+    // GL_NV_shader_thread_group tells the SM count, else 1024).
+    uint32_t maxWorkgroups = 0;
+    // Elements per thread per tile (multiple of 4, <= 32); 0 picks 16, or 8 where the GPU has less than
+    // 48 KiB of shared memory per workgroup (llvmpipe: 32 KiB).
+    uint32_t itemsPerThread = 0;
+    // Digit width of one radix pass: 8 (4 passes for 32-bit keys) or 4 (8 passes).
+    uint32_t radixBitsPerPass = 8;
+    // Take the shared-memory workgroup scan even where subgroup arithmetic exists (tests both paths).
+    bool forceSharedMemory = false;
+};
+
+enum class ReduceOp { Sum, Min, Max };
+
+// A buffer object that exists at once (glCreateBuffers: the DSA calls used here need that; glGenBuffers
+// names only become objects on first bind) with `bytes` of undefined content.
+gl::Buffer createBuffer(size_t bytes, GLenum usage = GL_DYNAMIC_COPY);
+
+// Which elements a split puts first (and a compaction keeps).
+struct SplitPredicate {
+    // flags[i] != 0; when null, `bit` decides.
+    const gl::Buffer* flags = nullptr;
+    // key bit that must be 0 (the 2-way split of a binary radix sort).
+    uint32_t bit = 0;
+};
+
+class GpuPrimitives {
+public:
+    // Compiles nothing yet (programs are built on first use, per variant). Returns nullptr and sets
+    // `error` when the current context has no compute shaders.
+    static std::unique_ptr<GpuPrimitives> create(std::string& error, const PrimitivesOptions& options = {});
+    ~GpuPrimitives();
+    GpuPrimitives(const GpuPrimitives&) = delete;
+    GpuPrimitives& operator=(const GpuPrimitives&) = delete;
+
+    // out[i] = sum of in[0 .. i) (exclusive) or in[0 .. i] (inclusive), modulo 2^32. out may not alias in.
+    void exclusiveScan(const gl::Buffer& in, gl::Buffer& out, uint32_t n);
+    void inclusiveScan(const gl::Buffer& in, gl::Buffer& out, uint32_t n);
+
+    // Stable stream compaction: out[0 .. m) = the in[i] whose flags[i] != 0 (or, without flags, whose
+    // in[i] != 0), in input order. Returns m (waits for the GPU). The variant taking countOut writes m
+    // as one u32 at byte offset countOffset of countOut instead, and does not wait.
+    uint32_t compact(const gl::Buffer& in, gl::Buffer& out, uint32_t n, const gl::Buffer* flags = nullptr);
+    void compact(const gl::Buffer& in, gl::Buffer& out, uint32_t n, const gl::Buffer* flags, gl::Buffer& countOut,
+                 size_t countOffset);
+
+    // Stable 2-way split: elements meeting `predicate` first, then the others, each group in input
+    // order; values (optional) move with their keys. Returns the size of the first group (waits).
+    uint32_t split(const gl::Buffer& keys, const gl::Buffer* values, gl::Buffer& outKeys, gl::Buffer* outValues,
+                   uint32_t n, const SplitPredicate& predicate);
+
+    // Stable LSD radix sort of keys[0 .. n) by their low `bits` bits (1..32), in place; values (optional)
+    // move with their keys. Uses two internal n-element buffers (keys, values) that grow as needed.
+    void radixSort(gl::Buffer& keys, gl::Buffer* values, uint32_t n, uint32_t bits = 32);
+
+    // Reduce by key: each run of equal consecutive keys is one segment; outKeys[s] is the key of segment
+    // s and outValues[s] the op-reduction of its values. Returns the number of segments (waits).
+    uint32_t reduceByKey(const gl::Buffer& keys, const gl::Buffer& values, gl::Buffer& outKeys,
+                         gl::Buffer& outValues, uint32_t n, ReduceOp op = ReduceOp::Sum);
+
+    enum class Op { Scan, Compact, Split, RadixSort, RadixSortWithValues, ReduceByKey };
+    // Temporary GPU memory the operation needs for n elements (what it allocates, once, then reuses).
+    size_t temporaryBytes(Op op, uint32_t n) const;
+    // Bytes of temporary buffers held now.
+    size_t allocatedBytes() const;
+
+    // Largest n a single buffer binding allows here (GL_MAX_SHADER_STORAGE_BLOCK_SIZE / 4: 2^25 on
+    // llvmpipe's 128 MiB).
+    uint32_t maxElements() const { return maxElements_; }
+    bool usesSubgroups() const { return useSubgroups_; }
+    uint32_t itemsPerThread() const { return items_; }
+    uint32_t maxWorkgroups() const { return maxGroups_; }
+    // "tile 256x16, P <= 1056, subgroup arithmetic (32 wide), radix 8 bits/pass"
+    std::string description() const;
+
+private:
+    struct Plan {
+        uint32_t groups = 0;      // P
+        uint32_t chunkTiles = 0;  // tiles per workgroup
+    };
+    GpuPrimitives() = default;
+    Plan plan(uint32_t n) const;
+    const gl::Program& program(int kernel, int pred = 4, bool values = false, bool writeInvalid = false,
+                               int segOp = 0);
+    void ensure(gl::Buffer& buffer, size_t& capacity, size_t bytes);
+    bool checkSize(const gl::Buffer& buffer, uint32_t n, const char* what, const char* call) const;
+    void dispatch(const gl::Program& program, const Plan& plan, uint32_t n, uint32_t shift, uint32_t mode,
+                  uint32_t totalIndex, uint32_t digitBits, uint32_t groups);
+    // Scan of n u32 in `in` into `out` (may be the same buffer: the in-place scan of radix counts).
+    void scan(const gl::Buffer& in, gl::Buffer& out, uint32_t n, bool inclusive);
+    // Steps 1-2 of compaction/split/segment count: per-chunk counts of `pred`, scanned in place in
+    // partials_, total at partials_[P].
+    Plan countAndScan(const gl::Buffer& keys, const gl::Buffer* flags, uint32_t n, int pred, uint32_t bit);
+    uint32_t readPartial(uint32_t index);
+
+    uint32_t wg_ = 256;
+    uint32_t items_ = 16;
+    uint32_t maxGroups_ = 1024;
+    uint32_t radixBits_ = 8;
+    uint32_t subgroupSize_ = 0;
+    bool useSubgroups_ = false;
+    uint32_t maxElements_ = 0;
+    std::map<uint64_t, gl::Program> programs_;
+
+    gl::Buffer partials_;  // O(P): per-chunk totals, their scan, totals, segment leads
+    size_t partialsBytes_ = 0;
+    gl::Buffer counts_;  // O(radix * P): per-(digit, chunk) counts of a radix pass
+    size_t countsBytes_ = 0;
+    gl::Buffer sortKeys_;  // radix sort ping-pong
+    size_t sortKeysBytes_ = 0;
+    gl::Buffer sortValues_;
+    size_t sortValuesBytes_ = 0;
+};
+
+}  // namespace lw::gl45

@@ -1,0 +1,654 @@
+#version 450
+// GPU parallel primitives after Paper I (thesis §2.1): the input is cut into P contiguous chunks, one per
+// workgroup, and each workgroup walks its chunk serially, one tile of WG * ITEMS elements at a time.
+// Every operation is three steps: (1) each workgroup counts/reduces its chunk (KERNEL_REDUCE,
+// KERNEL_RADIX_COUNT), (2) one small scan over the P per-workgroup totals (KERNEL_SCAN with P = 1, run
+// in place), (3) each workgroup writes its chunk to the offsets of step 2 (KERNEL_SCAN, KERNEL_SPLIT,
+// KERNEL_RADIX_SCATTER, KERNEL_SEG_REDUCE). Temporary storage is O(P), and all outputs keep input order
+// (stable), which the radix sort relies on.
+//
+// gpu_primitives.cpp inserts its #defines right after the #version line; the defaults below are only
+// there so that glslangValidator can check the file on its own.
+#ifndef KERNEL
+#define KERNEL 1
+#endif
+#ifndef WG
+#define WG 256
+#endif
+#ifndef ITEMS
+#define ITEMS 16
+#endif
+#ifndef USE_SUBGROUP
+#define USE_SUBGROUP 0
+#endif
+#ifndef PRED
+#define PRED 0
+#endif
+#ifndef HAS_VALUES
+#define HAS_VALUES 0
+#endif
+#ifndef SPLIT_WRITE_INVALID
+#define SPLIT_WRITE_INVALID 0
+#endif
+#ifndef SEG_OP
+#define SEG_OP 0
+#endif
+
+#if USE_SUBGROUP
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_KHR_shader_subgroup_arithmetic : require
+#endif
+
+#define KERNEL_REDUCE 1
+#define KERNEL_SCAN 2
+#define KERNEL_SPLIT 3
+#define KERNEL_RADIX_COUNT 4
+#define KERNEL_RADIX_SCATTER 5
+#define KERNEL_SEG_REDUCE 6
+#define KERNEL_SEG_FIXUP 7
+
+// Predicates (PRED): which elements are "valid" (kept by compaction, put first by split).
+#define PRED_FLAGS 0    // flags[i] != 0 (flag buffer at binding 5)
+#define PRED_NONZERO 1  // key[i] != 0
+#define PRED_BIT_CLEAR 2  // bit uShift of key[i] is 0: the 2-way split of a radix sort
+#define PRED_HEAD 3     // key[i] != key[i - 1] or i == 0: segment heads of a sorted key run
+#define PRED_NONE 4     // plain sum of key[i] (scan, reduction)
+
+#define TILE (WG * ITEMS)
+// uvec4 loads and stores need whole vectors per thread.
+#if (ITEMS % 4) != 0 || (WG % 16) != 0
+#error "ITEMS must be a multiple of 4 and WG of 16"
+#endif
+
+layout(local_size_x = WG) in;
+
+// Bindings. Two views of the same buffer (uint and uvec4) let full tiles load 16 bytes per instruction.
+layout(std430, binding = 0) readonly buffer InKeys { uint inKeys[]; };
+layout(std430, binding = 0) readonly buffer InKeys4 { uvec4 inKeys4[]; };
+layout(std430, binding = 1) readonly buffer InVals { uint inVals[]; };
+layout(std430, binding = 1) readonly buffer InVals4 { uvec4 inVals4[]; };
+layout(std430, binding = 2) writeonly buffer OutKeys { uint outKeys[]; };
+layout(std430, binding = 2) writeonly buffer OutKeys4 { uvec4 outKeys4[]; };
+layout(std430, binding = 3) writeonly buffer OutVals { uint outVals[]; };
+// Per-workgroup counts and their scan (O(P) temporary storage), plus a few totals.
+layout(std430, binding = 4) buffer Partials { uint partials[]; };
+layout(std430, binding = 5) readonly buffer Flags { uint flags[]; };
+layout(std430, binding = 5) readonly buffer Flags4 { uvec4 flags4[]; };
+
+layout(location = 0) uniform uint uN;           // element count
+layout(location = 1) uniform uint uChunkTiles;  // tiles per workgroup (chunk length / TILE)
+layout(location = 2) uniform uint uShift;       // bit of PRED_BIT_CLEAR, or lowest bit of the radix digit
+layout(location = 3) uniform uint uNumGroups;   // P
+layout(location = 4) uniform uint uMode;        // KERNEL_SCAN: bit 0 inclusive, bit 1 add partials[g], bit 2 write total
+layout(location = 5) uniform uint uTotalIndex;  // where the grand total / valid count lives in partials[]
+layout(location = 6) uniform uint uDigitBits;   // radix: bits of this pass's digit (1..8)
+
+const uint MODE_INCLUSIVE = 1u;
+const uint MODE_ADD_BASE = 2u;
+const uint MODE_WRITE_TOTAL = 4u;
+
+// ---------------------------------------------------------------------------------------------------
+// Workgroup-wide exclusive scan of one uint per thread. Subgroup arithmetic where the context has
+// GL_KHR_shader_subgroup (NVIDIA: 32-wide, so 8 partial sums), else a two-level shared-memory scan (16
+// threads scan 16 values each, then one thread scans their 16 sums): 4 barriers, no log-step ladder,
+// which also keeps llvmpipe's (costly) barriers few. Must be reached by the whole workgroup.
+shared uint sScanA[WG];
+shared uint sScanB[WG / 16 + 1];
+
+uint blockExclusiveScan(uint v, out uint total) {
+    uint t = gl_LocalInvocationID.x;
+#if USE_SUBGROUP
+    // gpu_primitives.cpp takes this path only for subgroups of >= 16, so gl_NumSubgroups <= WG / 16.
+    uint inclusive = subgroupInclusiveAdd(v);
+    barrier();  // the previous call's readers of sScanB are done
+    if (gl_SubgroupInvocationID == gl_SubgroupSize - 1u) sScanB[gl_SubgroupID] = inclusive;
+    barrier();
+    if (t == 0u) {
+        uint s = 0u;
+        for (uint i = 0u; i < gl_NumSubgroups; ++i) {
+            uint x = sScanB[i];
+            sScanB[i] = s;
+            s += x;
+        }
+        sScanB[WG / 16] = s;
+    }
+    barrier();
+    total = sScanB[WG / 16];
+    return sScanB[gl_SubgroupID] + inclusive - v;
+#else
+    barrier();
+    sScanA[t] = v;
+    barrier();
+    if (t < WG / 16) {
+        uint s = 0u;
+        for (uint i = 0u; i < 16u; ++i) {
+            uint x = sScanA[t * 16u + i];
+            sScanA[t * 16u + i] = s;
+            s += x;
+        }
+        sScanB[t] = s;
+    }
+    barrier();
+    if (t == 0u) {
+        uint s = 0u;
+        for (uint i = 0u; i < WG / 16; ++i) {
+            uint x = sScanB[i];
+            sScanB[i] = s;
+            s += x;
+        }
+        sScanB[WG / 16] = s;
+    }
+    barrier();
+    total = sScanB[WG / 16];
+    return sScanA[t] + sScanB[t / 16u];
+#endif
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Tile loads: thread t owns elements [first + t*ITEMS, first + (t+1)*ITEMS) ("blocked"), so a thread's
+// items are consecutive in input order, which keeps every per-thread serial step stable. Full tiles
+// use uvec4 loads; only the one partial tile at the end of the input takes the guarded scalar path.
+void loadKeys(uint first, out uint k[ITEMS], uint pad) {
+    uint i0 = first + gl_LocalInvocationID.x * ITEMS;
+    if (i0 + ITEMS <= uN) {
+        for (uint j = 0u; j < ITEMS / 4; ++j) {
+            uvec4 v = inKeys4[(i0 >> 2) + j];
+            k[4 * j] = v.x; k[4 * j + 1] = v.y; k[4 * j + 2] = v.z; k[4 * j + 3] = v.w;
+        }
+    } else {
+        for (uint j = 0u; j < ITEMS; ++j) {
+            k[j] = pad;
+            if (i0 + j < uN) k[j] = inKeys[i0 + j];
+        }
+    }
+}
+
+void loadVals(uint first, out uint v[ITEMS]) {
+    uint i0 = first + gl_LocalInvocationID.x * ITEMS;
+    if (i0 + ITEMS <= uN) {
+        for (uint j = 0u; j < ITEMS / 4; ++j) {
+            uvec4 x = inVals4[(i0 >> 2) + j];
+            v[4 * j] = x.x; v[4 * j + 1] = x.y; v[4 * j + 2] = x.z; v[4 * j + 3] = x.w;
+        }
+    } else {
+        for (uint j = 0u; j < ITEMS; ++j) {
+            v[j] = 0u;
+            if (i0 + j < uN) v[j] = inVals[i0 + j];
+        }
+    }
+}
+
+// 1 for a valid element, 0 otherwise (and for elements past uN). PRED_NONE gives the key itself.
+void loadPred(uint first, out uint p[ITEMS]) {
+#if PRED == PRED_FLAGS
+    uint i0 = first + gl_LocalInvocationID.x * ITEMS;
+    if (i0 + ITEMS <= uN) {
+        for (uint j = 0u; j < ITEMS / 4; ++j) {
+            uvec4 f = uvec4(notEqual(flags4[(i0 >> 2) + j], uvec4(0u)));
+            p[4 * j] = f.x; p[4 * j + 1] = f.y; p[4 * j + 2] = f.z; p[4 * j + 3] = f.w;
+        }
+    } else {
+        for (uint j = 0u; j < ITEMS; ++j) {
+            p[j] = 0u;
+            if (i0 + j < uN) p[j] = flags[i0 + j] != 0u ? 1u : 0u;
+        }
+    }
+#else
+    uint k[ITEMS];
+    loadKeys(first, k, 0u);
+    uint i0 = first + gl_LocalInvocationID.x * ITEMS;
+#if PRED == PRED_HEAD
+    // The key before this thread's first item: one extra (cached) load per thread.
+    uint prev = (i0 > 0u && i0 <= uN) ? inKeys[i0 - 1u] : ~k[0];
+#endif
+    for (uint j = 0u; j < ITEMS; ++j) {
+        bool inRange = i0 + j < uN;
+#if PRED == PRED_NONZERO
+        p[j] = (inRange && k[j] != 0u) ? 1u : 0u;
+#elif PRED == PRED_BIT_CLEAR
+        p[j] = (inRange && ((k[j] >> uShift) & 1u) == 0u) ? 1u : 0u;
+#elif PRED == PRED_HEAD
+        p[j] = (inRange && (i0 + j == 0u || k[j] != prev)) ? 1u : 0u;
+        prev = k[j];
+#else
+        p[j] = inRange ? k[j] : 0u;
+#endif
+    }
+#endif
+}
+
+uint numTiles() { return (uN + (TILE - 1u)) / TILE; }
+
+// ===================================================================================================
+#if KERNEL == KERNEL_REDUCE
+// Step 1: partials[g] = sum (or count of valid elements) over chunk g.
+void main() {
+    uint g = gl_WorkGroupID.x;
+    uint t0 = g * uChunkTiles;
+    uint t1 = min(t0 + uChunkTiles, numTiles());
+    uint acc = 0u;
+    for (uint tile = t0; tile < t1; ++tile) {
+        uint p[ITEMS];
+        loadPred(tile * TILE, p);
+        for (uint j = 0u; j < ITEMS; ++j) acc += p[j];
+    }
+    uint total;
+    blockExclusiveScan(acc, total);
+    if (gl_LocalInvocationID.x == 0u) partials[g] = total;
+}
+
+// ===================================================================================================
+#elif KERNEL == KERNEL_SCAN
+// Steps 2 and 3 of the scan: chunk g is scanned tile by tile, carrying the running sum; partials[g]
+// (the scanned chunk totals) is the chunk's start. With P = 1 and the partials buffer bound as input
+// and output this is step 2 itself: each thread reads its items before it overwrites them.
+void main() {
+    uint g = gl_WorkGroupID.x;
+    uint t = gl_LocalInvocationID.x;
+    uint t0 = g * uChunkTiles;
+    uint t1 = min(t0 + uChunkTiles, numTiles());
+    uint running = (uMode & MODE_ADD_BASE) != 0u ? partials[g] : 0u;
+    bool inclusive = (uMode & MODE_INCLUSIVE) != 0u;
+    for (uint tile = t0; tile < t1; ++tile) {
+        uint k[ITEMS];
+        loadKeys(tile * TILE, k, 0u);
+        uint s = 0u;
+        for (uint j = 0u; j < ITEMS; ++j) s += k[j];
+        uint tileTotal;
+        uint prefix = blockExclusiveScan(s, tileTotal) + running;
+        uint o[ITEMS];
+        for (uint j = 0u; j < ITEMS; ++j) {
+            uint x = k[j];
+            o[j] = inclusive ? prefix + x : prefix;
+            prefix += x;
+        }
+        uint i0 = tile * TILE + t * ITEMS;
+        if (i0 + ITEMS <= uN) {
+            for (uint j = 0u; j < ITEMS / 4; ++j)
+                outKeys4[(i0 >> 2) + j] = uvec4(o[4 * j], o[4 * j + 1], o[4 * j + 2], o[4 * j + 3]);
+        } else {
+            for (uint j = 0u; j < ITEMS; ++j)
+                if (i0 + j < uN) outKeys[i0 + j] = o[j];
+        }
+        running += tileTotal;
+    }
+    if ((uMode & MODE_WRITE_TOTAL) != 0u && g == uNumGroups - 1u && t == 0u) partials[uTotalIndex] = running;
+}
+
+// ===================================================================================================
+#elif KERNEL == KERNEL_SPLIT
+// Step 3 of compaction (SPLIT_WRITE_INVALID 0) and of the 2-way split (1): each tile is reordered in
+// shared memory (valid first, then invalid, each in input order) and written out with consecutive
+// threads on consecutive addresses, so stores coalesce even at 50 % kept.
+shared uint sStageK[TILE];
+#if HAS_VALUES
+shared uint sStageV[TILE];
+#endif
+void main() {
+    uint g = gl_WorkGroupID.x;
+    uint t = gl_LocalInvocationID.x;
+    uint t0 = g * uChunkTiles;
+    uint t1 = min(t0 + uChunkTiles, numTiles());
+    uint validBefore = partials[g];
+    uint invalidBefore = min(t0 * TILE, uN) - validBefore;
+    uint totalValid = partials[uTotalIndex];
+    for (uint tile = t0; tile < t1; ++tile) {
+        uint first = tile * TILE;
+        uint k[ITEMS];
+        loadKeys(first, k, 0u);
+#if HAS_VALUES
+        uint v[ITEMS];
+        loadVals(first, v);
+#endif
+        uint p[ITEMS];
+#if PRED == PRED_FLAGS
+        loadPred(first, p);
+#else
+        // Same predicate as loadPred, on the keys already in registers.
+        uint i0 = first + t * ITEMS;
+        for (uint j = 0u; j < ITEMS; ++j) {
+            bool inRange = i0 + j < uN;
+#if PRED == PRED_NONZERO
+            p[j] = (inRange && k[j] != 0u) ? 1u : 0u;
+#else
+            p[j] = (inRange && ((k[j] >> uShift) & 1u) == 0u) ? 1u : 0u;
+#endif
+        }
+#endif
+        uint c = 0u;
+        for (uint j = 0u; j < ITEMS; ++j) c += p[j];
+        uint tileValid;
+        uint rank = blockExclusiveScan(c, tileValid);  // its barriers also end the previous tile's reads
+        uint tileCount = min(uint(TILE), uN - first);
+        for (uint j = 0u; j < ITEMS; ++j) {
+            uint item = t * ITEMS + j;
+            if (p[j] != 0u) {
+                sStageK[rank] = k[j];
+#if HAS_VALUES
+                sStageV[rank] = v[j];
+#endif
+                ++rank;
+            }
+#if SPLIT_WRITE_INVALID
+            else if (item < tileCount) {
+                // invalid rank = items before this one minus the valid ones among them
+                uint at = tileValid + item - rank;
+                sStageK[at] = k[j];
+#if HAS_VALUES
+                sStageV[at] = v[j];
+#endif
+            }
+#endif
+        }
+        barrier();
+#if SPLIT_WRITE_INVALID
+        uint outCount = tileCount;
+#else
+        uint outCount = tileValid;
+#endif
+        for (uint q = t; q < outCount; q += WG) {
+            uint dst = q < tileValid ? validBefore + q : totalValid + invalidBefore + (q - tileValid);
+            outKeys[dst] = sStageK[q];
+#if HAS_VALUES
+            outVals[dst] = sStageV[q];
+#endif
+        }
+        validBefore += tileValid;
+        invalidBefore += tileCount - tileValid;
+    }
+}
+
+// ===================================================================================================
+#elif KERNEL == KERNEL_RADIX_COUNT
+// Step 1 of one radix pass (the multi-way split generalising the 2-way split): the digit histogram of
+// chunk g, written digit-major (partials[d * P + g]) so that one exclusive scan of it gives every
+// (digit, workgroup) pair its first output slot.
+#define RADIX 256
+shared uint sHist[RADIX];
+void main() {
+    uint g = gl_WorkGroupID.x;
+    uint t = gl_LocalInvocationID.x;
+    uint t0 = g * uChunkTiles;
+    uint t1 = min(t0 + uChunkTiles, numTiles());
+    uint mask = (1u << uDigitBits) - 1u;
+    for (uint d = t; d < RADIX; d += WG) sHist[d] = 0u;
+    barrier();
+    for (uint tile = t0; tile < t1; ++tile) {
+        uint k[ITEMS];
+        loadKeys(tile * TILE, k, 0u);
+        uint i0 = tile * TILE + t * ITEMS;
+        // Runs of one digit are added at once: nearly sorted or low-entropy keys would otherwise put
+        // every thread's atomics on the same shared word.
+        uint last = 0xffffffffu, run = 0u;
+        for (uint j = 0u; j < ITEMS; ++j) {
+            if (i0 + j < uN) {
+                uint d = (k[j] >> uShift) & mask;
+                if (d != last) {
+                    if (run != 0u) atomicAdd(sHist[last], run);
+                    last = d;
+                    run = 0u;
+                }
+                ++run;
+            }
+        }
+        if (run != 0u) atomicAdd(sHist[last], run);
+    }
+    barrier();
+    uint digits = 1u << uDigitBits;
+    for (uint d = t; d < digits; d += WG) partials[d * uNumGroups + g] = sHist[d];
+}
+
+// ===================================================================================================
+#elif KERNEL == KERNEL_RADIX_SCATTER
+// Step 3 of one radix pass. Each tile is sorted by the digit in shared memory with stable 4-bit
+// ranking rounds (per-thread 8-bit counters packed in a uvec4, one 16 x WG scan in digit-major order:
+// the classic rank of a block radix sort), then written out: element q of the sorted tile goes to
+// base[d] + (q - tileStart[d]), so each digit's run is a consecutive, coalesced store.
+#define RADIX 256
+#define HIST (16 * WG)
+#define PADDED(e) ((e) + ((e) >> 5))  // one pad word per 32 keeps the column walk free of bank conflicts
+#define HIST_WORDS (HIST + HIST / 32)
+#if HAS_VALUES
+#define STAGE_WORDS (2 * TILE)
+#else
+#define STAGE_WORDS TILE
+#endif
+#define SMEM_WORDS (HIST_WORDS > STAGE_WORDS ? HIST_WORDS : STAGE_WORDS)
+shared uint sMem[SMEM_WORDS];  // the rank histogram and the staged tile, never live at once
+shared uint sBase[RADIX];      // next output slot of each digit for this workgroup
+shared uint sStart[RADIX];     // first slot of each digit in the sorted tile
+
+// ranks[j] = position of item j in the tile stably sorted by the 4-bit digit (key >> shift) & mask.
+void rank16(uint k[ITEMS], uint shift, uint mask, out uint ranks[ITEMS]) {
+    uint t = gl_LocalInvocationID.x;
+    uvec4 c = uvec4(0u);  // 16 counters of 8 bits: ITEMS <= 255
+    for (uint j = 0u; j < ITEMS; ++j) {
+        uint d = (k[j] >> shift) & mask;
+        uint w = d >> 2u, sh = (d & 3u) * 8u;
+        uint cur = c[w];
+        ranks[j] = (cur >> sh) & 255u;
+        c[w] = cur + (1u << sh);
+    }
+    barrier();  // sMem may still hold a staged tile being read
+    for (uint d = 0u; d < 16u; ++d) sMem[PADDED(d * WG + t)] = (c[d >> 2u] >> ((d & 3u) * 8u)) & 255u;
+    barrier();
+    uint local[16];
+    uint s = 0u;
+    for (uint i = 0u; i < 16u; ++i) {
+        local[i] = sMem[PADDED(t * 16u + i)];
+        s += local[i];
+    }
+    uint total;
+    uint prefix = blockExclusiveScan(s, total);
+    for (uint i = 0u; i < 16u; ++i) {
+        sMem[PADDED(t * 16u + i)] = prefix;
+        prefix += local[i];
+    }
+    barrier();
+    for (uint j = 0u; j < ITEMS; ++j) {
+        uint d = (k[j] >> shift) & mask;
+        ranks[j] += sMem[PADDED(d * WG + t)];
+    }
+}
+
+void main() {
+    uint g = gl_WorkGroupID.x;
+    uint t = gl_LocalInvocationID.x;
+    uint t0 = g * uChunkTiles;
+    uint t1 = min(t0 + uChunkTiles, numTiles());
+    uint digits = 1u << uDigitBits;
+    uint mask = digits - 1u;
+    uint loBits = min(uDigitBits, 4u);
+    for (uint d = t; d < digits; d += WG) sBase[d] = partials[d * uNumGroups + g];
+    for (uint tile = t0; tile < t1; ++tile) {
+        uint first = tile * TILE;
+        uint tileCount = min(uint(TILE), uN - first);
+        uint k[ITEMS];
+        // Padding keys have every bit set: they rank after all real keys in every round.
+        loadKeys(first, k, 0xffffffffu);
+#if HAS_VALUES
+        uint v[ITEMS];
+        loadVals(first, v);
+#endif
+        uint ranks[ITEMS];
+        rank16(k, uShift, (1u << loBits) - 1u, ranks);
+        if (uDigitBits > 4u) {
+            // Second round on the high nibble, in the order of the first (stable LSD inside the tile).
+            barrier();
+            for (uint j = 0u; j < ITEMS; ++j) {
+                sMem[ranks[j]] = k[j];
+#if HAS_VALUES
+                sMem[TILE + ranks[j]] = v[j];
+#endif
+            }
+            barrier();
+            for (uint j = 0u; j < ITEMS; ++j) {
+                k[j] = sMem[t * ITEMS + j];
+#if HAS_VALUES
+                v[j] = sMem[TILE + t * ITEMS + j];
+#endif
+            }
+            rank16(k, uShift + 4u, (1u << (uDigitBits - 4u)) - 1u, ranks);
+        }
+        barrier();
+        for (uint j = 0u; j < ITEMS; ++j) {
+            sMem[ranks[j]] = k[j];
+#if HAS_VALUES
+            sMem[TILE + ranks[j]] = v[j];
+#endif
+        }
+        barrier();
+        // Digit runs of the sorted tile: their starts here, their lengths when the bases advance.
+        uint dq[ITEMS];
+        uint endMask = 0u;
+        for (uint j = 0u; j < ITEMS; ++j) {
+            uint q = j * WG + t;
+            dq[j] = 0u;
+            if (q < tileCount) {
+                uint d = (sMem[q] >> uShift) & mask;
+                dq[j] = d;
+                if (q == 0u || ((sMem[q - 1u] >> uShift) & mask) != d) sStart[d] = q;
+                if (q + 1u == tileCount || ((sMem[q + 1u] >> uShift) & mask) != d) endMask |= 1u << j;
+            }
+        }
+        barrier();
+        for (uint j = 0u; j < ITEMS; ++j) {
+            uint q = j * WG + t;
+            if (q < tileCount) {
+                uint dst = sBase[dq[j]] + q - sStart[dq[j]];
+                outKeys[dst] = sMem[q];
+#if HAS_VALUES
+                outVals[dst] = sMem[TILE + q];
+#endif
+            }
+        }
+        barrier();
+        for (uint j = 0u; j < ITEMS; ++j) {
+            if ((endMask & (1u << j)) != 0u) {
+                uint q = j * WG + t;
+                sBase[dq[j]] += q + 1u - sStart[dq[j]];
+            }
+        }
+    }
+}
+
+// ===================================================================================================
+#elif KERNEL == KERNEL_SEG_REDUCE || KERNEL == KERNEL_SEG_FIXUP
+// Segmented reduction (reduce by key) of runs of equal consecutive keys: Paper IV builds its light
+// hierarchy from sorted keys with it (thesis §2.1). Step 1 counts segment heads per chunk (KERNEL_REDUCE
+// with PRED_HEAD), step 2 scans the counts, step 3 (here) reduces each chunk serially: segments inside
+// the chunk are written at once; the piece before the chunk's first head (lead) goes to
+// partials[P + 1 + g]; a last segment that runs on into later chunks is finished by KERNEL_SEG_FIXUP.
+// partials: [0, P) heads before chunk g, [P] segment count, [P + 1, 2P + 1) lead of chunk g.
+#if SEG_OP == 0
+#define SEG_IDENTITY 0u
+#define SEG_COMBINE(a, b) ((a) + (b))
+#define SEG_ATOMIC atomicAdd
+#elif SEG_OP == 1
+#define SEG_IDENTITY 0xffffffffu
+#define SEG_COMBINE(a, b) min(a, b)
+#define SEG_ATOMIC atomicMin
+#else
+#define SEG_IDENTITY 0u
+#define SEG_COMBINE(a, b) max(a, b)
+#define SEG_ATOMIC atomicMax
+#endif
+const uint NO_SEGMENT = 0xffffffffu;
+
+#if KERNEL == KERNEL_SEG_REDUCE
+shared uint sAcc[TILE + 1];  // local segment s of the tile: 0 = the one running in from before
+shared uint sCarry;          // partial value of the segment running out of the previous tile
+shared uint sCarrySeg;       // its global index, NO_SEGMENT while it is still the chunk's lead
+void main() {
+    uint g = gl_WorkGroupID.x;
+    uint t = gl_LocalInvocationID.x;
+    uint t0 = g * uChunkTiles;
+    uint t1 = min(t0 + uChunkTiles, numTiles());
+    uint headsBefore = partials[g];
+    if (t == 0u) {
+        sCarry = SEG_IDENTITY;
+        sCarrySeg = NO_SEGMENT;
+    }
+    for (uint tile = t0; tile < t1; ++tile) {
+        uint first = tile * TILE;
+        uint k[ITEMS];
+        loadKeys(first, k, 0u);
+        uint v[ITEMS];
+        loadVals(first, v);
+        uint i0 = first + t * ITEMS;
+        uint prev = (i0 > 0u && i0 <= uN) ? inKeys[i0 - 1u] : ~k[0];
+        uint h[ITEMS];
+        uint c = 0u;
+        for (uint j = 0u; j < ITEMS; ++j) {
+            h[j] = (i0 + j < uN && (i0 + j == 0u || k[j] != prev)) ? 1u : 0u;
+            prev = k[j];
+            c += h[j];
+        }
+        uint tileHeads;
+        uint local = blockExclusiveScan(c, tileHeads);  // barriers: the previous tile's sAcc reads are done
+        for (uint s = t; s <= tileHeads; s += WG) sAcc[s] = SEG_IDENTITY;
+        barrier();
+        // Runs of one segment are combined in registers and flushed with one shared atomic.
+        uint runSeg = local, runVal = SEG_IDENTITY;
+        bool any = false;
+        for (uint j = 0u; j < ITEMS; ++j) {
+            if (i0 + j < uN) {
+                if (h[j] != 0u) {
+                    if (any) SEG_ATOMIC(sAcc[runSeg], runVal);
+                    ++local;
+                    runSeg = local;
+                    runVal = SEG_IDENTITY;
+                    outKeys[headsBefore + local - 1u] = k[j];
+                }
+                runVal = SEG_COMBINE(runVal, v[j]);
+                any = true;
+            }
+        }
+        if (any) SEG_ATOMIC(sAcc[runSeg], runVal);
+        barrier();
+        // Local segments 1 .. tileHeads-1 start and end in this tile: they are done.
+        for (uint s = t + 1u; s < tileHeads; s += WG) outVals[headsBefore + s - 1u] = sAcc[s];
+        if (t == 0u) {
+            uint carry = SEG_COMBINE(sCarry, sAcc[0]);
+            if (tileHeads == 0u) {
+                sCarry = carry;
+            } else {
+                if (sCarrySeg == NO_SEGMENT) partials[uNumGroups + 1u + g] = carry;
+                else outVals[sCarrySeg] = carry;
+                sCarry = sAcc[tileHeads];
+                sCarrySeg = headsBefore + tileHeads - 1u;
+            }
+        }
+        headsBefore += tileHeads;
+        barrier();
+    }
+    if (t == 0u) {
+        if (sCarrySeg == NO_SEGMENT) partials[uNumGroups + 1u + g] = sCarry;
+        else outVals[sCarrySeg] = sCarry;
+    }
+}
+#else
+// One thread per chunk that has a head: its last segment may run on through the leads of the next
+// chunks, up to (and including) the first chunk that has a head of its own. Serial in P at worst (one
+// segment spanning the whole input), which is O(P) work in total, like the rest of the temporary data.
+// outVals must be bound read-write here, so it is redeclared.
+layout(std430, binding = 6) buffer SegVals { uint segVals[]; };
+void main() {
+    uint g = gl_GlobalInvocationID.x;
+    if (g >= uNumGroups) return;
+    uint headsBefore = partials[g];
+    uint headsAfter = g + 1u < uNumGroups ? partials[g + 1u] : partials[uNumGroups];
+    if (headsAfter == headsBefore) return;  // no head: its content is some other chunk's lead
+    uint seg = headsAfter - 1u;
+    uint acc = segVals[seg];
+    for (uint h = g + 1u; h < uNumGroups; ++h) {
+        acc = SEG_COMBINE(acc, partials[uNumGroups + 1u + h]);
+        uint hb = partials[h];
+        uint ha = h + 1u < uNumGroups ? partials[h + 1u] : partials[uNumGroups];
+        if (ha != hb) break;
+        // a chunk that starts with a head has an identity lead and always has a head: loop ended above
+    }
+    segVals[seg] = acc;
+}
+#endif
+#endif
