@@ -15,6 +15,7 @@ add_executable(lightwire-scenegen
   generator/gltf_writer.cpp
   generator/cornell.cpp
   generator/atrium.cpp
+  generator/fog.cpp
 )
 target_link_libraries(lightwire-scenegen PRIVATE glm::glm nlohmann_json::nlohmann_json lightwire_warnings)
 # Includes are written from the source root ("scenes/generator/geometry.h").
@@ -46,4 +47,15 @@ foreach(_file cornell.gltf cornell.bin cornell.lightwire.json)
   endif()
 endforeach()
 
-add_custom_target(lightwire-scenes ALL DEPENDS ${_atrium_outputs})
+# Fog hall (participating media, issue 7): small, but generated like the atrium.
+set(_fog_dir ${LIGHTWIRE_SCENES_DIR}/fog)
+set(_fog_outputs ${_fog_dir}/fog.gltf ${_fog_dir}/fog.bin ${_fog_dir}/fog.lightwire.json)
+add_custom_command(
+  OUTPUT ${_fog_outputs}
+  COMMAND lightwire-scenegen --scene fog --out ${_fog_dir}
+  DEPENDS lightwire-scenegen
+  COMMENT "Generating scene fog"
+  VERBATIM
+)
+
+add_custom_target(lightwire-scenes ALL DEPENDS ${_atrium_outputs} ${_fog_outputs})

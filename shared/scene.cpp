@@ -346,7 +346,48 @@ void loadSidecar(const std::filesystem::path& file, Scene& scene) {
                     l.animation.orbitPeriodSeconds = o.at("periodSeconds").get<float>();
                     if (!(l.animation.orbitPeriodSeconds > 0.0f)) fail(file, fmt::format("orbit of '{}' needs periodSeconds > 0", name));
                 }
+                auto readKeys = [&](const char* section, const char* field, std::vector<LightKey>& keys, bool& loop) {
+                    if (!v.contains(section)) return;
+                    const auto& o = v[section];
+                    loop = o.value("loop", false);
+                    for (const auto& k : o.at("keys")) {
+                        const LightKey key{k.at("time").get<float>(), readVec3(k.at(field), file, field)};
+                        if (!std::isfinite(key.timeSeconds) || !finite(key.value))
+                            fail(file, fmt::format("{} of '{}' has a non-finite key", section, name));
+                        keys.push_back(key);
+                    }
+                    if (keys.empty()) fail(file, fmt::format("{} of '{}' needs at least one key", section, name));
+                    std::sort(keys.begin(), keys.end(), [](const LightKey& a, const LightKey& b) { return a.timeSeconds < b.timeSeconds; });
+                };
+                readKeys("path", "position", l.animation.path, l.animation.pathLoop);
+                readKeys("color", "color", l.animation.color, l.animation.colorLoop);
+                if (v.contains("blink")) {
+                    const auto& b = v["blink"];
+                    l.animation.blinkPeriodSeconds = b.at("periodSeconds").get<float>();
+                    l.animation.blinkOnFraction = b.value("onFraction", 0.5f);
+                    l.animation.blinkPhaseSeconds = b.value("phaseSeconds", 0.0f);
+                    if (!(l.animation.blinkPeriodSeconds > 0.0f) || !(l.animation.blinkOnFraction >= 0.0f && l.animation.blinkOnFraction <= 1.0f))
+                        fail(file, fmt::format("blink of '{}' needs periodSeconds > 0 and onFraction in [0, 1]", name));
+                }
             }
+        }
+        if (j.contains("medium") && !j["medium"].is_null()) {
+            // Homogeneous medium (thesis §3): {"absorption": [r,g,b], "scattering": [r,g,b], "phase": {"g": 0}}.
+            const auto& m = j["medium"];
+            if (!m.is_object()) fail(file, "\"medium\" must be null or an object with \"absorption\" and \"scattering\"");
+            Medium medium;
+            if (!m.contains("absorption") || !m.contains("scattering"))
+                fail(file, "\"medium\" needs both \"absorption\" and \"scattering\" ([r, g, b] in 1/m)");
+            medium.absorption = readVec3(m["absorption"], file, "medium.absorption");
+            medium.scattering = readVec3(m["scattering"], file, "medium.scattering");
+            if (m.contains("phase")) {
+                const auto& ph = m["phase"];
+                if (!ph.is_object() || (ph.contains("g") && !ph["g"].is_number()))
+                    fail(file, "\"medium.phase\" must be an object {\"g\": number}");
+                medium.phaseG = ph.value("g", 0.0f);
+            }
+            if (const std::string bad = validateMedium(medium); !bad.empty()) fail(file, "medium." + bad);
+            scene.medium = medium;
         }
         if (j.contains("cameraPaths") && j["cameraPaths"].is_object()) {
             for (const auto& [name, keys] : j["cameraPaths"].items()) {
@@ -387,15 +428,43 @@ size_t Scene::triangleCount() const {
     return n;
 }
 
+namespace {
+
+// Linear interpolation of keys sorted by time; clamped at the ends, or repeating when `loop`.
+glm::vec3 sampleKeys(const std::vector<LightKey>& keys, bool loop, double seconds) {
+    if (keys.size() == 1) return keys[0].value;
+    const double period = keys.back().timeSeconds;
+    if (loop && period > 0.0) seconds = seconds - period * std::floor(seconds / period);
+    if (seconds <= keys.front().timeSeconds) return keys.front().value;
+    for (size_t i = 1; i < keys.size(); ++i) {
+        if (seconds <= keys[i].timeSeconds) {
+            const double span = keys[i].timeSeconds - keys[i - 1].timeSeconds;
+            const float t = span > 0.0 ? static_cast<float>((seconds - keys[i - 1].timeSeconds) / span) : 1.0f;
+            return glm::mix(keys[i - 1].value, keys[i].value, t);
+        }
+    }
+    return keys.back().value;
+}
+
+}  // namespace
+
 std::vector<Light> Scene::lightsAt(double seconds) const {
     std::vector<Light> out;
     out.reserve(lights.size());
     for (const auto& sl : lights) {
         Light l = sl.light;
-        if (sl.animation.orbit) {
-            const double phase = 2.0 * M_PI * seconds / sl.animation.orbitPeriodSeconds;
-            l.position = sl.animation.orbitCenter +
-                         sl.animation.orbitRadius * glm::vec3(std::cos(phase), 0.0f, std::sin(phase));
+        const LightAnimation& a = sl.animation;
+        if (!a.path.empty()) {
+            l.position = sampleKeys(a.path, a.pathLoop, seconds);
+        } else if (a.orbit) {
+            const double phase = 2.0 * M_PI * seconds / a.orbitPeriodSeconds;
+            l.position = a.orbitCenter + a.orbitRadius * glm::vec3(std::cos(phase), 0.0f, std::sin(phase));
+        }
+        if (!a.color.empty()) l.intensity *= glm::max(sampleKeys(a.color, a.colorLoop, seconds), glm::vec3(0.0f));
+        if (a.blinkPeriodSeconds > 0.0f) {
+            const double local = seconds - a.blinkPhaseSeconds;
+            const double phase = local / a.blinkPeriodSeconds - std::floor(local / a.blinkPeriodSeconds);
+            if (phase >= a.blinkOnFraction) l.intensity = glm::vec3(0.0f);
         }
         out.push_back(l);
     }

@@ -14,6 +14,7 @@
 
 #include "shared/bounds.h"
 #include "shared/light.h"
+#include "shared/medium.h"
 
 namespace lw {
 
@@ -56,13 +57,30 @@ struct CameraKey {
     glm::vec3 target{0.0f};
 };
 
+// A value of a light at a time, interpolated linearly between keys (sidecar "path" and "color").
+struct LightKey {
+    float timeSeconds = 0.0f;
+    glm::vec3 value{0.0f};
+};
+
 // Motion of a primary light over time (sidecar "animation"). Absent parts leave the light as loaded.
 struct LightAnimation {
     bool orbit = false;
     glm::vec3 orbitCenter{0.0f};
     float orbitRadius = 0.0f;
     float orbitPeriodSeconds = 0.0f;
-    bool animated() const { return orbit; }
+    // "path": positions over time; replaces the orbit when both are given. Clamped at the ends, or
+    // repeating with the last key's time as period when `pathLoop`.
+    std::vector<LightKey> path;
+    bool pathLoop = false;
+    // "color": per-channel factors on the loaded intensity over time, clamped or looping.
+    std::vector<LightKey> color;
+    bool colorLoop = false;
+    // "blink": on for blinkOnFraction of every blinkPeriodSeconds from blinkPhaseSeconds; off = 0 W.
+    float blinkPeriodSeconds = 0.0f;
+    float blinkOnFraction = 1.0f;
+    float blinkPhaseSeconds = 0.0f;
+    bool animated() const { return orbit || !path.empty() || !color.empty() || blinkPeriodSeconds > 0.0f; }
 };
 
 struct SceneLight {
@@ -81,6 +99,8 @@ struct Scene {
     std::vector<SceneLight> lights;
     Camera camera;
     std::map<std::string, std::vector<CameraKey>> cameraPaths;
+    // Sidecar "medium": absent or null means no participating medium, and no volumetric pass runs.
+    std::optional<Medium> medium;
     Bounds bounds;           // of all geometry
     uint64_t contentHash = 0;  // of geometry, materials and lights: client and server check they agree
 

@@ -8,6 +8,8 @@ add_subdirectory(client)
 add_subdirectory(clustering)
 add_subdirectory(gl45)
 add_subdirectory(integration)
+add_subdirectory(media)
+add_subdirectory(net)
 
 # The committed Cornell box is exactly what the generator writes.
 add_test(NAME scenes.cornell_matches_generator

@@ -237,7 +237,12 @@ Json buildSidecar(const Scene& scene) {
         paths[p.name] = keys;
     }
     j["cameraPaths"] = paths;
-    j["medium"] = nullptr;
+    if (scene.medium) {
+        const Medium& m = *scene.medium;
+        j["medium"] = {{"absorption", vec(m.absorption)}, {"scattering", vec(m.scattering)}, {"phase", {{"g", clean(m.phaseG)}}}};
+    } else {
+        j["medium"] = nullptr;
+    }
     return j;
 }
 

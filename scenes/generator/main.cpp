@@ -1,6 +1,6 @@
 // lightwire-scenegen: writes one of the project's procedural scenes as glTF 2.0 + sidecar.
 //
-//   lightwire-scenegen --scene cornell|atrium --out DIR
+//   lightwire-scenegen --scene cornell|atrium|fog --out DIR
 //
 // Writes DIR/<scene>.gltf, DIR/<scene>.bin and DIR/<scene>.lightwire.json and prints a one-line
 // summary. Output is byte-identical between runs, so the committed cornell files can be checked
@@ -17,7 +17,7 @@
 namespace {
 
 constexpr const char* kUsage =
-    "usage: lightwire-scenegen --scene cornell|atrium --out DIR\n"
+    "usage: lightwire-scenegen --scene cornell|atrium|fog --out DIR\n"
     "\n"
     "Generates a lightwire scene: DIR/<scene>.gltf (glTF 2.0, KHR_lights_punctual),\n"
     "DIR/<scene>.bin (its buffer) and DIR/<scene>.lightwire.json (the sidecar).\n"
@@ -25,12 +25,13 @@ constexpr const char* kUsage =
     "options:\n"
     "  --scene NAME   cornell  Cornell box (metres), one spot light, ~1k triangles\n"
     "                 atrium   Sponza-like courtyard hall, 7 lights, ~200k triangles\n"
+    "                 fog      hall in a homogeneous medium, spot light through a window, pillars\n"
     "  --out DIR      output directory (created if missing)\n"
     "  -h, --help     show this help\n";
 
 int usageError(const std::string& message) {
     std::fprintf(stderr, "lightwire-scenegen: %s\n%s", message.c_str(),
-                 "usage: lightwire-scenegen --scene cornell|atrium --out DIR  (see --help)\n");
+                 "usage: lightwire-scenegen --scene cornell|atrium|fog --out DIR  (see --help)\n");
     return 2;
 }
 
@@ -82,8 +83,10 @@ int main(int argc, char** argv) {
             s = lightwire::scenegen::buildCornell();
         } else if (scene == "atrium") {
             s = lightwire::scenegen::buildAtrium();
+        } else if (scene == "fog") {
+            s = lightwire::scenegen::buildFog();
         } else {
-            return usageError("unknown scene '" + scene + "' (expected cornell or atrium)");
+            return usageError("unknown scene '" + scene + "' (expected cornell, atrium or fog)");
         }
         const auto files = lightwire::scenegen::writeScene(s, out);
         std::printf("%s\n", lightwire::scenegen::summarize(s).c_str());

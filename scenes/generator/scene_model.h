@@ -3,6 +3,7 @@
 #pragma once
 
 #include <deque>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -70,6 +71,13 @@ struct CameraPath {
     std::vector<CameraKey> keys;
 };
 
+// A homogeneous participating medium (sidecar "medium"): coefficients in 1/m per RGB channel.
+struct Medium {
+    glm::dvec3 absorption{0.0};
+    glm::dvec3 scattering{0.0};
+    double phaseG = 0.0;  // Henyey-Greenstein g; 0 = isotropic
+};
+
 struct Scene {
     std::string name;
     std::vector<Material> materials;
@@ -79,6 +87,7 @@ struct Scene {
     Camera camera;
     std::vector<OrbitAnimation> animations;
     std::vector<CameraPath> cameraPaths;
+    std::optional<Medium> medium;  // written as "medium": null when absent
 
     int addMaterial(const Material& m) {
         materials.push_back(m);
@@ -97,5 +106,6 @@ struct Scene {
 
 Scene buildCornell();
 Scene buildAtrium();
+Scene buildFog();
 
 }  // namespace lightwire::scenegen

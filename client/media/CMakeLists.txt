@@ -1,0 +1,23 @@
+# Participating media on desktop GL 4.5 (issue 7; thesis §3.1 Paper II): volumetric shadows from
+# polygonal light volumes, and the shadow-map ray-marching baseline. Desktop TUs: LW_GL_DESKTOP makes
+# client/gl/gl.h pick <GL/glcorearb.h>. airlight.glsl is not a stage of its own: it is prepended to the
+# fragment shaders at run time (GLSL has no #include), so glslang validation of these files is left to
+# the GL tests that compile every program.
+set(LIGHTWIRE_MEDIA_SHADERS
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/airlight.glsl
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/scene.vert
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/distance.frag
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_volume.vert
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_volume.frag
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/fullscreen.vert
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/ray_march.frag
+)
+
+add_library(lightwire_media STATIC
+  volumetric_renderer.cpp
+)
+target_compile_definitions(lightwire_media PUBLIC LW_GL_DESKTOP)
+target_link_libraries(lightwire_media PUBLIC lightwire_gl OpenGL::OpenGL PRIVATE lightwire_warnings)
+lightwire_embed_shaders(TARGET lightwire_media
+  OUTPUT_HEADER ${CMAKE_BINARY_DIR}/generated/client/media/media_shaders_embedded.h
+  SOURCES ${LIGHTWIRE_MEDIA_SHADERS})

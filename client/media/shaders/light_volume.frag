@@ -1,0 +1,17 @@
+// #version and airlight.glsl are prepended.
+// Paper II: every fragment of the light volume is one boundary t_b of a lit interval on its view ray;
+// it adds s_j * A(eye, min(t_b, t_scene)). The index buffer winds every face outward, so a front face
+// (seen from outside) is where the ray enters lit space: -A; a back face is where it leaves: +A.
+// Clamping at the scene distance makes the pairs behind the first surface cancel exactly.
+in vec3 vWorld;
+uniform vec3 uEye;
+uniform sampler2D uSceneDistance;
+layout(location = 0) out vec4 oColor;
+void main() {
+    vec3 v = vWorld - uEye;
+    float t = length(v);
+    if (!(t > 1e-6)) discard;  // the boundary passes through the eye: A(eye, eye) = 0 anyway
+    float tScene = texelFetch(uSceneDistance, ivec2(gl_FragCoord.xy), 0).r;
+    vec3 a = airlightFromEye(uEye, v / t, min(t, tScene));
+    oColor = vec4(gl_FrontFacing ? -a : a, 0.0);
+}

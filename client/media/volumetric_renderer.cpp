@@ -1,0 +1,388 @@
+#include "client/media/volumetric_renderer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <fmt/format.h>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/type_ptr.hpp>
+
+#include "client/gl/shader.h"
+#include "media_shaders_embedded.h"
+#include "shared/log.h"
+
+namespace lw::media {
+namespace {
+
+// Shadow maps hold radial distance; where nothing was drawn they keep this ("unoccluded").
+constexpr float kNoSurface = 1e30f;
+// One shadow map covers a frustum, so a cone wider than this is cut to it (a point light or a wider
+// spot would need a cube map, which Paper II does not describe).
+constexpr float kMaxHalfAngleRadians = 1.3963f;  // 80 degrees
+// The unoccluded part of the volume closes a little outside the range sphere, so its flat triangles
+// (which sag inward between vertices) still enclose the sphere; the airlight itself is cut at the range.
+constexpr float kFarSlack = 1.05f;
+
+std::string withAirlight(const char* fragmentBody) {
+    return std::string("#version 450 core\n") + kShader_airlight_glsl + "\n" + fragmentBody;
+}
+
+// The same map as light_volume.vert: square [-1, 1]^2 onto the unit disk, border onto the circle.
+glm::dvec2 concentricDisk(glm::dvec2 s) {
+    if (s.x == 0.0 && s.y == 0.0) return glm::dvec2(0.0);
+    const double q = std::numbers::pi / 4.0;
+    double r, phi;
+    if (std::abs(s.x) > std::abs(s.y)) {
+        r = s.x;
+        phi = q * (s.y / s.x);
+    } else {
+        r = s.y;
+        phi = 2.0 * q - q * (s.x / s.y);
+    }
+    return r * glm::dvec2(std::cos(phi), std::sin(phi));
+}
+
+// Index buffer of the light volume for an N x N grid plus the apex (vertex N*N), every triangle wound
+// so that its normal points out of the lit volume. The winding is decided per triangle on the
+// undisplaced unit directions (cap: away from the light; fan: away from the axis), so it does not
+// depend on the disk map's handedness; displacement cannot flip it, because every triangle stays a
+// radial graph over its directions (the surface is star-shaped around the light).
+std::vector<uint32_t> lightVolumeIndices(int n) {
+    auto dirOf = [n](int i, int j) {
+        const glm::dvec2 d = concentricDisk(glm::dvec2(i, j) / double(n - 1) * 2.0 - 1.0);
+        return glm::normalize(glm::dvec3(d.x, d.y, 1.0));  // axis +z, tan(outer) = 1: only orientation matters
+    };
+    std::vector<glm::dvec3> dirs(size_t(n) * n);
+    for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) dirs[size_t(j) * n + i] = dirOf(i, j);
+    std::vector<uint32_t> idx;
+    idx.reserve(size_t(n - 1) * (n - 1) * 6 + size_t(4) * (n - 1) * 3);
+    auto emitCap = [&](uint32_t a, uint32_t b, uint32_t c) {
+        const glm::dvec3 &A = dirs[a], &B = dirs[b], &C = dirs[c];
+        if (glm::dot(glm::cross(B - A, C - A), A + B + C) >= 0.0) idx.insert(idx.end(), {a, b, c});
+        else idx.insert(idx.end(), {a, c, b});
+    };
+    for (int j = 0; j + 1 < n; ++j) {
+        for (int i = 0; i + 1 < n; ++i) {
+            const uint32_t a = uint32_t(j * n + i), b = a + 1, c = a + uint32_t(n), d = c + 1;
+            emitCap(a, b, d);
+            emitCap(a, d, c);
+        }
+    }
+    // Rim, walked around the square's border once; fan each edge to the apex.
+    std::vector<uint32_t> rim;
+    for (int i = 0; i < n - 1; ++i) rim.push_back(uint32_t(i));                       // bottom row
+    for (int j = 0; j < n - 1; ++j) rim.push_back(uint32_t(j * n + n - 1));           // right column
+    for (int i = n - 1; i > 0; --i) rim.push_back(uint32_t((n - 1) * n + i));         // top row
+    for (int j = n - 1; j > 0; --j) rim.push_back(uint32_t(j * n));                   // left column
+    const uint32_t apex = uint32_t(n) * uint32_t(n);
+    for (size_t k = 0; k < rim.size(); ++k) {
+        const uint32_t p = rim[k], q = rim[(k + 1) % rim.size()];
+        const glm::dvec3 P = dirs[p], Q = dirs[q];
+        glm::dvec3 out = 0.5 * (P + Q);
+        out.z = 0.0;  // away from the axis
+        if (glm::dot(glm::cross(P, Q), out) >= 0.0) idx.insert(idx.end(), {apex, p, q});
+        else idx.insert(idx.end(), {apex, q, p});
+    }
+    return idx;
+}
+
+gl::Texture createTexture2D(GLenum format, int width, int height) {
+    GLuint name = 0;
+    glCreateTextures(GL_TEXTURE_2D, 1, &name);
+    glTextureStorage2D(name, 1, format, width, height);
+    glTextureParameteri(name, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTextureParameteri(name, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    glTextureParameteri(name, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    glTextureParameteri(name, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+    return gl::Texture(name);
+}
+
+bool createDistanceTarget(int width, int height, gl::Texture& color, gl::Renderbuffer& depth, gl::Framebuffer& fbo) {
+    color = createTexture2D(GL_R32F, width, height);
+    GLuint rb = 0;
+    glCreateRenderbuffers(1, &rb);
+    glNamedRenderbufferStorage(rb, GL_DEPTH_COMPONENT32F, width, height);
+    depth = gl::Renderbuffer(rb);
+    GLuint fb = 0;
+    glCreateFramebuffers(1, &fb);
+    glNamedFramebufferTexture(fb, GL_COLOR_ATTACHMENT0, color.handle(), 0);
+    glNamedFramebufferRenderbuffer(fb, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, rb);
+    fbo = gl::Framebuffer(fb);
+    return glCheckNamedFramebufferStatus(fb, GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
+}
+
+GLint loc(GLuint program, const char* name) { return glGetUniformLocation(program, name); }
+
+}  // namespace
+
+VolumetricRenderer::~VolumetricRenderer() = default;
+
+std::unique_ptr<VolumetricRenderer> VolumetricRenderer::create(const Scene& scene, const VolumetricSettings& settings,
+                                                               std::string& error) {
+    error.clear();
+    if (!scene.medium) return nullptr;  // no medium, no volumetric pass (DESIGN.md "Scenes decide the work")
+    std::vector<uint32_t> marked;
+    for (uint32_t i = 0; i < scene.lights.size(); ++i) {
+        const SceneLight& sl = scene.lights[i];
+        if (!sl.castsVolumetricShadows) continue;
+        if (sl.light.type != LightType::Spot) {
+            log::warn("{}: light '{}' casts volumetric shadows but is a {} light; Paper II light volumes need "
+                      "a spot light's single shadow-map frustum, so it gets none",
+                      scene.name, sl.name, toString(sl.light.type));
+            continue;
+        }
+        marked.push_back(i);
+    }
+    if (marked.empty()) return nullptr;
+    const int n = settings.shadowMapSize;
+    if (n < 2 || n > 4096) {
+        error = fmt::format("volumetric shadow-map size {} must lie in 2..4096", n);
+        return nullptr;
+    }
+    if (!scene.medium->isotropic())
+        log::warn("{}: medium phase g = {} is rendered isotropic: the closed-form airlight (Sun et al. 2005, "
+                  "Paper II) assumes isotropic scattering",
+                  scene.name, scene.medium->phaseG);
+
+    std::unique_ptr<VolumetricRenderer> r(new VolumetricRenderer());
+    r->settings_ = settings;
+    r->medium_ = *scene.medium;
+
+    r->distanceProgram_ = gl::compileProgram(kShader_scene_vert, kShader_distance_frag, "scene.vert+distance.frag", error);
+    if (!r->distanceProgram_) return nullptr;
+    r->lightVolumeProgram_ = gl::compileProgram(kShader_light_volume_vert, withAirlight(kShader_light_volume_frag),
+                                                "light_volume.vert+light_volume.frag", error);
+    if (!r->lightVolumeProgram_) return nullptr;
+    r->rayMarchProgram_ = gl::compileProgram(kShader_fullscreen_vert, withAirlight(kShader_ray_march_frag),
+                                             "fullscreen.vert+ray_march.frag", error);
+    if (!r->rayMarchProgram_) return nullptr;
+
+    // Opaque geometry, positions only: both distance passes need nothing else.
+    std::vector<glm::vec3> positions;
+    std::vector<uint32_t> indices;
+    for (const Mesh& m : scene.meshes) {
+        const uint32_t base = uint32_t(positions.size());
+        positions.insert(positions.end(), m.positions.begin(), m.positions.end());
+        for (uint32_t i : m.indices) indices.push_back(base + i);
+    }
+    static_assert(sizeof(glm::vec3) == 12, "tightly packed vec3 positions");
+    GLuint names[3] = {};
+    glCreateBuffers(3, names);
+    r->sceneVertices_ = gl::Buffer(names[0]);
+    r->sceneIndices_ = gl::Buffer(names[1]);
+    r->gridIndices_ = gl::Buffer(names[2]);
+    glNamedBufferStorage(names[0], GLsizeiptr(std::max<size_t>(positions.size(), 1) * 12), positions.empty() ? nullptr : positions.data(), 0);
+    glNamedBufferStorage(names[1], GLsizeiptr(std::max<size_t>(indices.size(), 1) * 4), indices.empty() ? nullptr : indices.data(), 0);
+    r->sceneIndexCount_ = GLsizei(indices.size());
+    r->sceneBytes_ = positions.size() * 12 + indices.size() * 4;
+    GLuint vaos[3] = {};
+    glCreateVertexArrays(3, vaos);
+    r->sceneVao_ = gl::VertexArray(vaos[0]);
+    r->gridVao_ = gl::VertexArray(vaos[1]);
+    r->emptyVao_ = gl::VertexArray(vaos[2]);
+    glVertexArrayVertexBuffer(vaos[0], 0, names[0], 0, 12);
+    glEnableVertexArrayAttrib(vaos[0], 0);
+    glVertexArrayAttribFormat(vaos[0], 0, 3, GL_FLOAT, GL_FALSE, 0);
+    glVertexArrayAttribBinding(vaos[0], 0, 0);
+    glVertexArrayElementBuffer(vaos[0], names[1]);
+
+    // The light volume's grid is the same for every light of this shadow-map size: one index buffer;
+    // the vertices come from gl_VertexID and the shadow map (light_volume.vert).
+    const std::vector<uint32_t> grid = lightVolumeIndices(n);
+    glNamedBufferStorage(names[2], GLsizeiptr(grid.size() * 4), grid.data(), 0);
+    r->indexCount_ = GLsizei(grid.size());
+    glVertexArrayElementBuffer(vaos[1], names[2]);
+
+    for (uint32_t i : marked) {
+        Volume v;
+        v.lightIndex = i;
+        v.light = scene.lights[i].light;
+        if (!createDistanceTarget(n, n, v.distance, v.depth, v.framebuffer)) {
+            error = fmt::format("volumetric shadow map {}x{} R32F: framebuffer incomplete", n, n);
+            return nullptr;
+        }
+        r->volumes_.push_back(std::move(v));
+    }
+    if (const GLenum e = glGetError(); e != GL_NO_ERROR) {
+        error = fmt::format("volumetric renderer setup: GL error 0x{:x}", e);
+        return nullptr;
+    }
+    return r;
+}
+
+size_t VolumetricRenderer::gpuBytes() const {
+    const size_t n = size_t(settings_.shadowMapSize);
+    return sceneBytes_ + size_t(indexCount_) * 4 + volumes_.size() * n * n * 8 + size_t(sceneWidth_) * sceneHeight_ * 8;
+}
+
+bool VolumetricRenderer::ensureSceneTarget(int width, int height) {
+    if (width == sceneWidth_ && height == sceneHeight_ && sceneFramebuffer_) return true;
+    sceneWidth_ = width;
+    sceneHeight_ = height;
+    return createDistanceTarget(width, height, sceneDistance_, sceneDepth_, sceneFramebuffer_);
+}
+
+void VolumetricRenderer::renderSceneDistance(const Camera& camera, int width, int height) {
+    if (!ensureSceneTarget(width, height)) {
+        log::error("volumetric scene-distance target {}x{} is incomplete", width, height);
+        return;
+    }
+    const float clear[4] = {kNoSurface, 0, 0, 0};
+    glBindFramebuffer(GL_FRAMEBUFFER, sceneFramebuffer_.handle());
+    glViewport(0, 0, width, height);
+    glClearNamedFramebufferfv(sceneFramebuffer_.handle(), GL_COLOR, 0, clear);
+    glClearNamedFramebufferfi(sceneFramebuffer_.handle(), GL_DEPTH_STENCIL, 0, 1.0f, 0);
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glDisable(GL_BLEND);
+    glDisable(GL_CULL_FACE);
+    glDisable(GL_DEPTH_CLAMP);
+    const glm::mat4 clip = camera.clipFromView(float(width) / float(height)) * camera.viewFromWorld();
+    const GLuint p = distanceProgram_.handle();
+    glUseProgram(p);
+    glProgramUniformMatrix4fv(p, loc(p, "uClipFromWorld"), 1, GL_FALSE, glm::value_ptr(clip));
+    glProgramUniform3fv(p, loc(p, "uOrigin"), 1, glm::value_ptr(camera.position));
+    glBindVertexArray(sceneVao_.handle());
+    if (sceneIndexCount_ > 0) glDrawElements(GL_TRIANGLES, sceneIndexCount_, GL_UNSIGNED_INT, nullptr);
+}
+
+void VolumetricRenderer::renderShadowMaps(const std::vector<Light>& lights) {
+    const int n = settings_.shadowMapSize;
+    const GLuint p = distanceProgram_.handle();
+    glUseProgram(p);
+    glBindVertexArray(sceneVao_.handle());
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glDisable(GL_BLEND);
+    glDisable(GL_CULL_FACE);  // the light sees back faces of single-sided walls: they still block it
+    glDisable(GL_DEPTH_CLAMP);
+    glViewport(0, 0, n, n);
+    for (Volume& v : volumes_) {
+        if (v.lightIndex < lights.size()) v.light = lights[v.lightIndex];
+        const glm::vec3 axis = glm::normalize(v.light.direction);
+        const glm::vec3 helper = std::abs(axis.y) < 0.9f ? glm::vec3(0, 1, 0) : glm::vec3(1, 0, 0);
+        v.u = glm::normalize(glm::cross(axis, helper));
+        v.v = glm::cross(v.u, axis);  // u x v = -axis: a right-handed view basis looking down +axis
+        glm::mat4 view(1.0f);
+        for (int c = 0; c < 3; ++c) {
+            view[c][0] = v.u[c];
+            view[c][1] = v.v[c];
+            view[c][2] = -axis[c];
+        }
+        view[3][0] = -glm::dot(v.u, v.light.position);
+        view[3][1] = -glm::dot(v.v, v.light.position);
+        view[3][2] = glm::dot(axis, v.light.position);
+        const float halfAngle = std::min(std::acos(std::clamp(v.light.cosOuter, 0.0f, 1.0f)), kMaxHalfAngleRadians);
+        // tan(fovy / 2) = tan(outer): the shadow map's NDC is exactly the light volume's disk point.
+        const glm::mat4 proj = glm::perspective(2.0f * halfAngle, 1.0f, std::max(1e-3f, 1e-3f * v.light.rangeMeters),
+                                                v.light.rangeMeters * kFarSlack * 1.5f);
+        v.shadowClipFromWorld = proj * view;
+        const float clear[4] = {kNoSurface, 0, 0, 0};
+        glBindFramebuffer(GL_FRAMEBUFFER, v.framebuffer.handle());
+        glClearNamedFramebufferfv(v.framebuffer.handle(), GL_COLOR, 0, clear);
+        glClearNamedFramebufferfi(v.framebuffer.handle(), GL_DEPTH_STENCIL, 0, 1.0f, 0);
+        glProgramUniformMatrix4fv(p, loc(p, "uClipFromWorld"), 1, GL_FALSE, glm::value_ptr(v.shadowClipFromWorld));
+        glProgramUniform3fv(p, loc(p, "uOrigin"), 1, glm::value_ptr(v.light.position));
+        if (sceneIndexCount_ > 0) glDrawElements(GL_TRIANGLES, sceneIndexCount_, GL_UNSIGNED_INT, nullptr);
+    }
+}
+
+void VolumetricRenderer::setLightUniforms(GLuint p, const Volume& v) const {
+    const glm::vec3 beta = medium_.extinction();
+    const glm::vec3 coefficient = v.light.intensity * medium_.scattering / float(4.0 * std::numbers::pi);
+    glProgramUniform3fv(p, loc(p, "uLightPosition"), 1, glm::value_ptr(v.light.position));
+    glProgramUniform3fv(p, loc(p, "uLightCoefficient"), 1, glm::value_ptr(coefficient));
+    glProgramUniform3fv(p, loc(p, "uBeta"), 1, glm::value_ptr(beta));
+    glProgramUniform1i(p, loc(p, "uGreyBeta"), beta.x == beta.y && beta.y == beta.z);
+    glProgramUniform1f(p, loc(p, "uLightRange"), v.light.rangeMeters);
+    glProgramUniform3fv(p, loc(p, "uLightAxis"), 1, glm::value_ptr(glm::normalize(v.light.direction)));
+    glProgramUniform1f(p, loc(p, "uShadowBias"), settings_.shadowBias);
+}
+
+namespace {
+void additiveState(GLuint fbo, int width, int height) {
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+    glViewport(0, 0, width, height);
+    glDisable(GL_DEPTH_TEST);
+    glDisable(GL_CULL_FACE);
+    glEnable(GL_BLEND);
+    glBlendEquation(GL_FUNC_ADD);
+    glBlendFunc(GL_ONE, GL_ONE);
+}
+}  // namespace
+
+void VolumetricRenderer::renderLightVolumes(const Camera& camera, GLuint targetFramebuffer, int width, int height) {
+    additiveState(targetFramebuffer, width, height);
+    // No near/far clipping: a boundary between the eye and the near plane (eye just inside or outside
+    // the lit volume) must still produce its fragment; clamping only changes window depth, unused here.
+    glEnable(GL_DEPTH_CLAMP);
+    const GLuint p = lightVolumeProgram_.handle();
+    glUseProgram(p);
+    const glm::mat4 clip = camera.clipFromView(float(width) / float(height)) * camera.viewFromWorld();
+    glProgramUniformMatrix4fv(p, loc(p, "uClipFromWorld"), 1, GL_FALSE, glm::value_ptr(clip));
+    glProgramUniform3fv(p, loc(p, "uEye"), 1, glm::value_ptr(camera.position));
+    glProgramUniform1i(p, loc(p, "uGridSize"), settings_.shadowMapSize);
+    glProgramUniform1i(p, loc(p, "uSceneDistance"), 0);
+    glProgramUniform1i(p, loc(p, "uShadowDistance"), 1);
+    glBindTextureUnit(0, sceneDistance_.handle());
+    glBindVertexArray(gridVao_.handle());
+    for (const Volume& v : volumes_) {
+        setLightUniforms(p, v);
+        const float halfAngle = std::min(std::acos(std::clamp(v.light.cosOuter, 0.0f, 1.0f)), kMaxHalfAngleRadians);
+        glProgramUniform3fv(p, loc(p, "uLightU"), 1, glm::value_ptr(v.u));
+        glProgramUniform3fv(p, loc(p, "uLightV"), 1, glm::value_ptr(v.v));
+        glProgramUniform1f(p, loc(p, "uTanOuter"), std::tan(halfAngle));
+        glProgramUniform1f(p, loc(p, "uFarDistance"), v.light.rangeMeters * kFarSlack);
+        glBindTextureUnit(1, v.distance.handle());
+        glDrawElements(GL_TRIANGLES, indexCount_, GL_UNSIGNED_INT, nullptr);
+    }
+    glDisable(GL_DEPTH_CLAMP);
+    glDisable(GL_BLEND);
+}
+
+void VolumetricRenderer::renderRayMarch(const Camera& camera, GLuint targetFramebuffer, int width, int height, int steps) {
+    additiveState(targetFramebuffer, width, height);
+    const GLuint p = rayMarchProgram_.handle();
+    glUseProgram(p);
+    const glm::mat4 clip = camera.clipFromView(float(width) / float(height)) * camera.viewFromWorld();
+    const glm::mat4 worldFromClip = glm::inverse(clip);
+    glProgramUniformMatrix4fv(p, loc(p, "uWorldFromClip"), 1, GL_FALSE, glm::value_ptr(worldFromClip));
+    glProgramUniform3fv(p, loc(p, "uEye"), 1, glm::value_ptr(camera.position));
+    glProgramUniform2f(p, loc(p, "uViewportSize"), float(width), float(height));
+    glProgramUniform1i(p, loc(p, "uSteps"), std::max(1, steps));
+    glProgramUniform1i(p, loc(p, "uSceneDistance"), 0);
+    glProgramUniform1i(p, loc(p, "uShadowDistance"), 1);
+    glBindTextureUnit(0, sceneDistance_.handle());
+    glBindVertexArray(emptyVao_.handle());
+    for (const Volume& v : volumes_) {
+        setLightUniforms(p, v);
+        glProgramUniformMatrix4fv(p, loc(p, "uShadowClipFromWorld"), 1, GL_FALSE, glm::value_ptr(v.shadowClipFromWorld));
+        glProgramUniform1f(p, loc(p, "uCosOuter"), std::max(v.light.cosOuter, std::cos(kMaxHalfAngleRadians)));
+        glBindTextureUnit(1, v.distance.handle());
+        glDrawArrays(GL_TRIANGLES, 0, 3);
+    }
+    glDisable(GL_BLEND);
+}
+
+void VolumetricRenderer::render(const Camera& camera, const std::vector<Light>& lights, GLuint targetFramebuffer, int width,
+                                int height, VolumetricMethod method, int rayMarchSteps, gl::PassTimer* timer) {
+    auto begin = [&](const char* name) {
+        if (timer) timer->begin(name);
+    };
+    begin("SceneDistance");
+    renderSceneDistance(camera, width, height);
+    begin("ShadowMap");
+    renderShadowMaps(lights);
+    if (method == VolumetricMethod::LightVolume) {
+        begin("LightVolume");
+        renderLightVolumes(camera, targetFramebuffer, width, height);
+    } else {
+        begin("RayMarch");
+        renderRayMarch(camera, targetFramebuffer, width, height, rayMarchSteps);
+    }
+    if (timer) timer->end();
+}
+
+}  // namespace lw::media

@@ -1,0 +1,11 @@
+# Participating media (issue 7): CPU tests of shared/medium.* (airlight closed form against brute-force
+# quadrature, sidecar parsing) and GPU tests of client/media on a headless GL 4.5 core context.
+add_executable(media_test medium_test.cpp)
+target_link_libraries(media_test PRIVATE lightwire_shared GTest::gtest_main lightwire_warnings)
+gtest_discover_tests(media_test)
+
+add_executable(media_gpu_test volumetric_gpu_test.cpp)
+target_link_libraries(media_gpu_test PRIVATE lightwire_media GTest::gtest GTest::gtest_main lightwire_warnings)
+target_compile_definitions(media_gpu_test PRIVATE LW_SCENES_DIR="${CMAKE_BINARY_DIR}/scenes")
+add_dependencies(media_gpu_test lightwire-scenes)
+gtest_discover_tests(media_gpu_test PROPERTIES LABELS gpu TIMEOUT 600 DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,253 @@
+// GPU tests of client/media (Paper II light volumes and the ray-marching baseline) on a headless GL 4.5
+// core context (Mesa llvmpipe in CI), at 128 x 96. Images are compared with tolerances on relative L1
+// error (sum |a - b| / sum |b|), never bytes. LW_MEDIA_TEST_OUT=dir writes every image as PNG + PFM.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "client/gl/egl_context.h"
+#include "client/gl/render_target.h"
+#include "client/media/volumetric_renderer.h"
+#include "shared/image.h"
+#include "shared/medium.h"
+#include "shared/scene.h"
+
+namespace lw::media {
+namespace {
+
+constexpr int kWidth = 128;
+constexpr int kHeight = 96;
+
+gl::EglContext* context() {
+    static std::unique_ptr<gl::EglContext> ctx = [] {
+        std::string error;
+        auto c = gl::EglContext::createHeadless(gl::Api::Gl45Core, error);
+        if (!c) std::fprintf(stderr, "no GL 4.5 context: %s\n", error.c_str());
+        return c;
+    }();
+    return ctx.get();
+}
+
+const Scene& fogScene() {
+    static Scene scene = loadScene(std::filesystem::path(LW_SCENES_DIR) / "fog" / "fog.gltf");
+    return scene;
+}
+
+void dump(const Image& image, const std::string& name) {
+    const char* dir = std::getenv("LW_MEDIA_TEST_OUT");
+    if (!dir) return;
+    std::filesystem::create_directories(dir);
+    std::string error;
+    writePfm(std::filesystem::path(dir) / (name + ".pfm"), image, error);
+    writePng(std::filesystem::path(dir) / (name + ".png"), image, 4.0f, error);
+}
+
+Image render(VolumetricRenderer& r, const Scene& scene, const Camera& camera, VolumetricMethod method, int steps,
+             const std::string& name) {
+    std::string error;
+    gl::RenderTarget target = gl::RenderTarget::create(kWidth, kHeight, true, error);
+    EXPECT_TRUE(target && target.isFloat()) << error;
+    const float zero[4] = {0, 0, 0, 0};
+    glClearNamedFramebufferfv(target.framebuffer(), GL_COLOR, 0, zero);
+    r.render(camera, scene.lightsAt(0.0), target.framebuffer(), kWidth, kHeight, method, steps);
+    EXPECT_EQ(glGetError(), GLenum(GL_NO_ERROR));
+    Image image = target.readLinear();
+    dump(image, name);
+    return image;
+}
+
+bool allFinite(const Image& image) {
+    for (const glm::vec3& p : image.pixels)
+        if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) return false;
+    return true;
+}
+
+double sum(const Image& image) {
+    double s = 0.0;
+    for (const glm::vec3& p : image.pixels) s += double(p.x) + p.y + p.z;
+    return s;
+}
+
+double relativeL1(const Image& a, const Image& reference) {
+    double num = 0.0, den = 0.0;
+    for (size_t i = 0; i < a.pixels.size(); ++i) {
+        const glm::vec3 d = glm::abs(a.pixels[i] - reference.pixels[i]);
+        num += double(d.x) + d.y + d.z;
+        den += double(reference.pixels[i].x) + reference.pixels[i].y + reference.pixels[i].z;
+    }
+    return den > 0.0 ? num / den : num;
+}
+
+// The unshadowed airlight of every volumetric spot light per pixel, on the CPU in double (shared/medium):
+// rays through pixel centres, as the rasteriser and the ray marcher use.
+Image analyticImage(const Scene& scene, const Camera& camera) {
+    Image image(kWidth, kHeight);
+    const glm::dmat4 worldFromClip = glm::inverse(glm::dmat4(camera.clipFromView(float(kWidth) / kHeight) * camera.viewFromWorld()));
+    for (int y = 0; y < kHeight; ++y) {
+        for (int x = 0; x < kWidth; ++x) {
+            const glm::dvec2 ndc((x + 0.5) / kWidth * 2.0 - 1.0, 1.0 - (y + 0.5) / kHeight * 2.0);  // row 0 is the top
+            const glm::dvec4 far = worldFromClip * glm::dvec4(ndc, 1.0, 1.0);
+            const glm::dvec3 eye(camera.position);
+            const glm::dvec3 dir = glm::normalize(glm::dvec3(far) / far.w - eye);
+            glm::dvec3 sumL(0.0);
+            for (const SceneLight& sl : scene.lights)
+                if (sl.castsVolumetricShadows)
+                    sumL += airlightSpotUnshadowed(*scene.medium, sl.light, eye, dir, 0.0, std::numeric_limits<double>::infinity());
+            image.at(x, y) = glm::vec3(sumL);
+        }
+    }
+    return image;
+}
+
+// A spot light in a medium and nothing else: nothing occludes it, so the light volume must equal the
+// analytic airlight of its cone.
+Scene openSpotScene(const glm::vec3& beta = glm::vec3(0.1f)) {
+    Scene s;
+    s.name = "open-spot";
+    SceneLight sl;
+    sl.name = "spot";
+    sl.castsVolumetricShadows = true;
+    sl.light.type = LightType::Spot;
+    sl.light.position = {0.0f, 4.0f, 0.0f};
+    sl.light.direction = glm::normalize(glm::vec3(0.2f, -1.0f, 0.1f));
+    sl.light.intensity = glm::vec3(50.0f, 40.0f, 30.0f);
+    sl.light.rangeMeters = 8.0f;
+    sl.light.cosOuter = std::cos(0.4f);
+    sl.light.cosInner = std::cos(0.35f);
+    s.lights.push_back(sl);
+    s.medium = Medium{beta * 0.25f, beta * 0.75f, 0.0f};
+    s.camera.position = {5.0f, 1.5f, 6.0f};
+    s.camera.target = {0.0f, 2.0f, 0.0f};
+    s.camera.yfovRadians = 0.9f;
+    return s;
+}
+
+class VolumetricGpu : public ::testing::Test {
+protected:
+    void SetUp() override {
+        if (!context()) GTEST_SKIP() << "no GL 4.5 core context";
+    }
+};
+
+TEST_F(VolumetricGpu, SceneDecidesWhatIsAllocated) {
+    std::string error;
+    Scene noMedium = fogScene();
+    noMedium.medium.reset();
+    EXPECT_EQ(VolumetricRenderer::create(noMedium, {}, error), nullptr);
+    EXPECT_TRUE(error.empty()) << error;
+
+    Scene noMarked = fogScene();
+    for (auto& l : noMarked.lights) l.castsVolumetricShadows = false;
+    EXPECT_EQ(VolumetricRenderer::create(noMarked, {}, error), nullptr);
+    EXPECT_TRUE(error.empty()) << error;
+
+    VolumetricSettings settings;
+    settings.shadowMapSize = 64;
+    auto r = VolumetricRenderer::create(fogScene(), settings, error);
+    ASSERT_NE(r, nullptr) << error;
+    EXPECT_EQ(r->volumetricLightCount(), 1u);  // the sun; the lamp is not marked
+    EXPECT_EQ(r->lightVolumeTriangles(), size_t(2 * 63 * 63 + 4 * 63));
+
+    settings.shadowMapSize = 1;
+    EXPECT_EQ(VolumetricRenderer::create(fogScene(), settings, error), nullptr);
+    EXPECT_FALSE(error.empty());
+}
+
+TEST_F(VolumetricGpu, NoOccludersLightVolumeEqualsAnalyticAirlight) {
+    const Scene scene = openSpotScene();
+    VolumetricSettings settings;
+    settings.shadowMapSize = 128;
+    std::string error;
+    auto r = VolumetricRenderer::create(scene, settings, error);
+    ASSERT_NE(r, nullptr) << error;
+    const Image lv = render(*r, scene, scene.camera, VolumetricMethod::LightVolume, 0, "open_lightvolume");
+    const Image ref = analyticImage(scene, scene.camera);
+    dump(ref, "open_analytic");
+    ASSERT_TRUE(allFinite(lv));
+    ASSERT_GT(sum(ref), 1.0);
+    // 1%: the cone's rim is a 4 x 127-sided polygon here and the grid's far cap is flat between vertices.
+    EXPECT_LT(relativeL1(lv, ref), 0.01);
+    const Image rm = render(*r, scene, scene.camera, VolumetricMethod::RayMarch, 512, "open_raymarch512");
+    EXPECT_LT(relativeL1(rm, ref), 0.02);
+}
+
+TEST_F(VolumetricGpu, NoOccludersAcrossOpticalThickness) {
+    // From a nearly clear medium to a dense one (optical thickness over the 8 m range 8e-6 ... 80).
+    for (float beta : {1e-6f, 1e-2f, 1.0f, 10.0f}) {
+        const Scene scene = openSpotScene(glm::vec3(beta));
+        VolumetricSettings settings;
+        settings.shadowMapSize = 64;
+        std::string error;
+        auto r = VolumetricRenderer::create(scene, settings, error);
+        ASSERT_NE(r, nullptr) << error;
+        const Image lv = render(*r, scene, scene.camera, VolumetricMethod::LightVolume, 0, "open_beta" + std::to_string(beta));
+        const Image ref = analyticImage(scene, scene.camera);
+        ASSERT_TRUE(allFinite(lv)) << beta;
+        EXPECT_LT(relativeL1(lv, ref), 0.02) << "beta " << beta;
+    }
+}
+
+TEST_F(VolumetricGpu, EyeInsideTheLitVolume) {
+    Scene scene = openSpotScene();
+    Camera camera = scene.camera;
+    camera.position = scene.lights[0].light.position + 3.0f * scene.lights[0].light.direction;
+    camera.target = camera.position + glm::vec3(1.0f, 0.3f, -0.5f);
+    VolumetricSettings settings;
+    settings.shadowMapSize = 128;
+    std::string error;
+    auto r = VolumetricRenderer::create(scene, settings, error);
+    ASSERT_NE(r, nullptr) << error;
+    const Image lv = render(*r, scene, camera, VolumetricMethod::LightVolume, 0, "inside_lightvolume");
+    const Image ref = analyticImage(scene, camera);
+    dump(ref, "inside_analytic");
+    ASSERT_TRUE(allFinite(lv));
+    ASSERT_GT(sum(ref), 1.0);
+    EXPECT_LT(relativeL1(lv, ref), 0.01);
+
+    // And in the fog hall, standing in the sun's shaft behind the window.
+    const Scene& fog = fogScene();
+    Camera inBeam = fog.camera;
+    inBeam.position = {-5.2f, 3.7f, 0.3f};
+    inBeam.target = {0.0f, 1.5f, -1.0f};
+    auto rf = VolumetricRenderer::create(fog, settings, error);
+    ASSERT_NE(rf, nullptr) << error;
+    const Image lvf = render(*rf, fog, inBeam, VolumetricMethod::LightVolume, 0, "fog_inside_lightvolume");
+    const Image rmf = render(*rf, fog, inBeam, VolumetricMethod::RayMarch, 1024, "fog_inside_raymarch1024");
+    ASSERT_TRUE(allFinite(lvf));
+    ASSERT_GT(sum(rmf), 1.0);
+    EXPECT_LT(relativeL1(lvf, rmf), 0.05);
+}
+
+TEST_F(VolumetricGpu, FogLightVolumeMatchesHighStepRayMarch) {
+    const Scene& fog = fogScene();
+    VolumetricSettings settings;
+    settings.shadowMapSize = 256;
+    std::string error;
+    auto r = VolumetricRenderer::create(fog, settings, error);
+    ASSERT_NE(r, nullptr) << error;
+    const Image lv = render(*r, fog, fog.camera, VolumetricMethod::LightVolume, 0, "fog_lightvolume");
+    const Image rm = render(*r, fog, fog.camera, VolumetricMethod::RayMarch, 1024, "fog_raymarch1024");
+    const Image rm16 = render(*r, fog, fog.camera, VolumetricMethod::RayMarch, 16, "fog_raymarch16");
+    ASSERT_TRUE(allFinite(lv));
+    ASSERT_TRUE(allFinite(rm));
+    ASSERT_GT(sum(rm), 1.0);
+    const double errLv = relativeL1(lv, rm), err16 = relativeL1(rm16, rm);
+    std::printf("fog 128x96, shadow map 256: light volume vs 1024-step ray march %.4f, 16-step ray march %.4f\n", errLv, err16);
+    // Shadow edges differ by up to a texel (grid vertices vs per-sample lookups): a few percent of L1.
+    EXPECT_LT(errLv, 0.04);
+    // Volumetric shadows are there: the pillars' and the mullion's shadows remove a visible share of the
+    // beam compared with the unshadowed airlight of the same cone.
+    const Image open = analyticImage(fog, fog.camera);
+    dump(open, "fog_unshadowed_analytic");
+    EXPECT_LT(sum(lv), 0.9 * sum(open));
+}
+
+}  // namespace
+}  // namespace lw::media
