@@ -11,10 +11,13 @@
 #include <fmt/format.h>
 
 #include "client/gl/egl_context.h"
+#include "client/gl/clustered_overlay.h"
+#include "client/gl/clustered_renderer.h"
 #include "client/gl/forward_renderer.h"
 #include "client/gl/glfw_window.h"
 #include "client/gl/render_target.h"
 #include "client/net/net_client.h"
+#include "shared/cluster_heatmap.h"
 #include "shared/image.h"
 #include "shared/log.h"
 #include "shared/scene.h"
@@ -42,7 +45,26 @@ struct Options {
     std::string authToken;
     uint32_t lightBudget = 0;
     std::string logLevel = "info";
+    std::string shading = "clustered";  // clustered | tiled | brute
+    bool heatmap = false;
+    float heatmapMax = 0.0f;  // 0: auto
+    std::string cameraPath;
+    int tilesY = 0;      // 0: ClusterConfig default
+    unsigned threads = 0;  // assignment threads, 0: all cores
 };
+
+double mib(size_t bytes) { return static_cast<double>(bytes) / (1024.0 * 1024.0); }
+
+// The headless summary line of the light-to-pixel mapping, e.g. "clustered: 3240 clusters, ...".
+std::string shadingSummary(const lw::gl::ClusteredRenderer& r) {
+    const auto& s = r.stats();
+    if (s.mode == lw::gl::ShadingMode::Brute) return fmt::format("brute force, light data {:.2f} MiB GPU", mib(s.lightGpuBytes));
+    return fmt::format("{}: {} {}, {} light-cluster pairs{}, {} of the lights in view, {} thread(s); cluster structures {:.2f} MiB CPU + "
+                       "{:.2f} MiB GPU, light data {:.2f} MiB GPU",
+                       toString(s.mode), s.clusters, s.mode == lw::gl::ShadingMode::Tiled ? "tiles" : "clusters", s.pairs,
+                       s.droppedPairs ? fmt::format(" ({} dropped to fit the GPU)", s.droppedPairs) : std::string(), s.lightsInView,
+                       s.threads, mib(s.clusterCpuBytes), mib(s.clusterGpuBytes), mib(s.lightGpuBytes));
+}
 
 bool parseHostPort(const std::string& text, std::string& host, uint16_t& port) {
     const auto colon = text.rfind(':');
@@ -114,10 +136,33 @@ int runHeadless(const Options& opt, const lw::Scene& scene, LightSource& src, fl
         log::error("cannot create a {}x{} render target: {}", opt.width, opt.height, error);
         return 1;
     }
-    auto renderer = gl::ForwardRenderer::create(scene, error);
+    gl::ShadingMode mode = gl::ShadingMode::Clustered;
+    gl::parseShadingMode(opt.shading, mode);
+    ClusterConfig clusterConfig;
+    if (opt.tilesY > 0) clusterConfig.tilesY = opt.tilesY;
+    auto renderer = gl::ClusteredRenderer::create(scene, error, clusterConfig);
     if (!renderer) {
         log::error("{}", error);
         return 1;
+    }
+    if (opt.threads > 0) renderer->setAssignThreads(opt.threads);
+    if (opt.heatmap && !target.isFloat()) {
+        log::error("--heatmap needs a float render target (GL_EXT_color_buffer_float) to count lights per pixel");
+        return 1;
+    }
+    std::vector<CameraKey> pathKeys;
+    if (!opt.cameraPath.empty()) {
+        const auto it = scene.cameraPaths.find(opt.cameraPath);
+        if (it == scene.cameraPaths.end() || it->second.empty()) {
+            std::string known;
+            for (const auto& [name, keys] : scene.cameraPaths) known += (known.empty() ? "" : ", ") + name;
+            log::error("--camera-path {}: scene {} has no such camera path (it has: {})", opt.cameraPath, scene.sourcePath.string(),
+                       known.empty() ? "none" : known);
+            return 2;
+        }
+        pathKeys = it->second;
+        std::filesystem::create_directories(opt.out);
+        if (!opt.linearOut.empty()) std::filesystem::create_directories(opt.linearOut);
     }
     if (src.net && !src.net->waitForLights(std::chrono::milliseconds(static_cast<int64_t>(opt.waitSeconds * 1000)))) {
         const std::string why = src.net->lastError().empty() ? lw::toString(src.net->state()) : src.net->lastError();
@@ -132,32 +177,71 @@ int runHeadless(const Options& opt, const lw::Scene& scene, LightSource& src, fl
     std::vector<Light> lights;
     glm::vec3 ambient(0.0f);
     double totalMs = 0.0;
+    Image image;
+    double evaluatedTotal = 0.0, contributingTotal = 0.0;
+    const float pathSeconds = pathKeys.empty() ? 0.0f : pathKeys.back().timeSeconds - pathKeys.front().timeSeconds;
+    // Writes the frame in `target` to `png` (and `pfm`): the image, or the heat map of lights evaluated.
+    auto writeFrame = [&](const std::filesystem::path& png, const std::string& pfm) -> bool {
+        if (opt.heatmap) {
+            const std::vector<float> rgba = target.readRgba();
+            std::vector<float> evaluated(static_cast<size_t>(opt.width) * opt.height);
+            evaluatedTotal = contributingTotal = 0.0;
+            float peak = 0.0f;
+            for (size_t i = 0; i < evaluated.size(); ++i) {
+                evaluated[i] = rgba[4 * i];
+                evaluatedTotal += rgba[4 * i];
+                contributingTotal += rgba[4 * i + 1];
+                peak = std::max(peak, rgba[4 * i]);
+            }
+            const float maxCount = opt.heatmapMax > 0.0f ? opt.heatmapMax : std::max(1.0f, peak);
+            return writeHeatmapPng(png, evaluated, opt.width, opt.height, maxCount, error);
+        }
+        image = target.readLinear();
+        if (!writePng(png, image, target.isFloat() ? opt.exposure : 1.0f, error)) return false;
+        return pfm.empty() || writePfm(pfm, image, error);
+    };
     for (int f = 0; f < opt.frames; ++f) {
         if (nextLights(src, scene, lights, ambient, fallbackAmbient, f == 0)) renderer->setLights(lights);
         const auto t0 = std::chrono::steady_clock::now();
         target.bind();
         gl::FrameParams params;
         params.camera = scene.camera;
+        double seconds = 0.0;
+        if (!pathKeys.empty()) {
+            seconds = pathKeys.front().timeSeconds + (opt.frames > 1 ? pathSeconds * f / (opt.frames - 1) : 0.0);
+            params.camera = cameraOnPath(scene, opt.cameraPath, seconds).value_or(scene.camera);
+        }
         params.ambient = ambient;
         params.exposure = opt.exposure;
         params.displayOutput = !target.isFloat();
-        renderer->render(params, opt.width, opt.height);
+        renderer->render(params, mode, opt.heatmap ? gl::OutputMode::Counts : gl::OutputMode::Radiance, opt.width, opt.height);
         glFinish();
         const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         totalMs += ms;
+        if (!pathKeys.empty()) {
+            renderer->timer().flush();
+            const std::filesystem::path png = std::filesystem::path(opt.out) / fmt::format("frame_{:04d}.png", f);
+            const std::string pfm = opt.linearOut.empty() ? "" : (std::filesystem::path(opt.linearOut) / fmt::format("frame_{:04d}.pfm", f)).string();
+            if (!writeFrame(png, pfm)) {
+                log::error("{}", error);
+                return 1;
+            }
+            std::printf("frame %4d  t=%6.2f s  %8.1f ms  [%s]  %s  %u clusters, %llu pairs%s\n", f, seconds, ms, renderer->timer().report().c_str(),
+                        toString(mode), renderer->stats().clusters, static_cast<unsigned long long>(renderer->stats().pairs),
+                        opt.heatmap ? fmt::format(", {:.0f} lighting computations ({:.0f} contributing)", evaluatedTotal, contributingTotal).c_str() : "");
+            std::fflush(stdout);
+        }
         log::debug("frame {}: {:.1f} ms, {} lights", f, ms, renderer->lightCount());
     }
-    Image image = target.readLinear();
-    const std::filesystem::path out(opt.out);
-    if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
-    if (!writePng(out, image, target.isFloat() ? opt.exposure : 1.0f, error)) {
-        log::error("{}", error);
-        return 1;
+    if (pathKeys.empty()) {
+        const std::filesystem::path out(opt.out);
+        if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
+        if (!writeFrame(out, opt.linearOut)) {
+            log::error("{}", error);
+            return 1;
+        }
     }
-    if (!opt.linearOut.empty() && !writePfm(opt.linearOut, image, error)) {
-        log::error("{}", error);
-        return 1;
-    }
+    renderer->timer().flush();
 
     size_t vpls = 0;
     for (const auto& l : lights) vpls += l.type == LightType::Vpl;
@@ -172,8 +256,13 @@ int runHeadless(const Options& opt, const lw::Scene& scene, LightSource& src, fl
     }
     std::printf("lights:   %zu shaded (%zu primary, %zu VPLs)%s\n", lights.size(), lights.size() - vpls, vpls,
                 src.haveServerLights ? "" : fmt::format(", fallback ambient {:.3g}", ambient.r).c_str());
-    std::printf("frames:   %d at %dx%d, %.1f ms per frame (forward, %s target)\n", opt.frames, opt.width, opt.height, totalMs / opt.frames,
-                target.isFloat() ? "RGBA32F" : "RGBA8");
+    std::printf("frames:   %d at %dx%d, %.1f ms per frame (%s, %s target)\n", opt.frames, opt.width, opt.height, totalMs / opt.frames,
+                toString(mode), target.isFloat() ? "RGBA32F" : "RGBA8");
+    std::printf("shading:  %s\n", shadingSummary(*renderer).c_str());
+    std::printf("passes:   %s\n", renderer->timer().report().c_str());
+    if (opt.heatmap)
+        std::printf("heatmap:  %.0f lighting computations (%.2f per pixel), %.0f light-pixel pairs that contribute (%.2f per pixel)\n",
+                    evaluatedTotal, evaluatedTotal / (opt.width * opt.height), contributingTotal, contributingTotal / (opt.width * opt.height));
     std::printf("wrote:    %s%s%s\n", opt.out.c_str(), opt.linearOut.empty() ? "" : " and ", opt.linearOut.c_str());
     return 0;
 }
@@ -186,11 +275,24 @@ int runWindow(const Options& opt, const lw::Scene& scene, LightSource& src, floa
         log::error("{}", error);
         return 1;
     }
-    auto renderer = gl::ForwardRenderer::create(scene, error);
+    ClusterConfig clusterConfig;
+    if (opt.tilesY > 0) clusterConfig.tilesY = opt.tilesY;
+    auto renderer = gl::ClusteredRenderer::create(scene, error, clusterConfig);
     if (!renderer) {
         log::error("{}", error);
         return 1;
     }
+    if (opt.threads > 0) renderer->setAssignThreads(opt.threads);
+    gl::ShadingMode mode = gl::ShadingMode::Clustered;
+    gl::parseShadingMode(opt.shading, mode);
+    bool heatmap = opt.heatmap;
+    renderer->setHeatmapMax(opt.heatmapMax > 0.0f ? opt.heatmapMax : 32.0f);
+    bool heatKeyWas = false;
+    auto overlay = gl::Overlay::create(window->handle());
+    gl::OverlayState ui;
+    ui.heatmapMax = opt.heatmapMax > 0.0f ? opt.heatmapMax : 32.0f;
+    uint64_t bytesAtSecondStart = src.net ? src.net->stats().bytesReceived : 0;
+    double frameMsSmoothed = 0.0;
     std::vector<Light> lights;
     glm::vec3 ambient(0.0f);
     Camera camera = scene.camera;
@@ -211,8 +313,15 @@ int runWindow(const Options& opt, const lw::Scene& scene, LightSource& src, floa
         const float dt = std::chrono::duration<float>(now - last).count();
         last = now;
         if (window->keyDown(GLFW_KEY_ESCAPE)) window->setShouldClose(true);
+        // 1/2/3: clustered / tiled / brute force; H: heat map of lights evaluated per pixel.
+        if (window->keyDown(GLFW_KEY_1)) mode = gl::ShadingMode::Clustered;
+        if (window->keyDown(GLFW_KEY_2)) mode = gl::ShadingMode::Tiled;
+        if (window->keyDown(GLFW_KEY_3)) mode = gl::ShadingMode::Brute;
+        const bool heatKey = window->keyDown(GLFW_KEY_H);
+        if (heatKey && !heatKeyWas) heatmap = !heatmap;
+        heatKeyWas = heatKey;
         // Fly camera: WASD + QE, right mouse button to look around.
-        if (window->mouseButtonDown(GLFW_MOUSE_BUTTON_RIGHT)) {
+        if (window->mouseButtonDown(GLFW_MOUSE_BUTTON_RIGHT) && !(overlay && overlay->wantsInput())) {
             const glm::dvec2 delta = window->cursorDelta();
             yaw += 0.003f * static_cast<float>(delta.x);
             pitch = glm::clamp(pitch - 0.003f * static_cast<float>(delta.y), -1.5f, 1.5f);
@@ -238,7 +347,30 @@ int runWindow(const Options& opt, const lw::Scene& scene, LightSource& src, floa
         params.ambient = ambient;
         params.exposure = opt.exposure;
         params.displayOutput = true;
-        renderer->render(params, std::max(1, size.x), std::max(1, size.y));
+        renderer->setHeatmapMax(ui.heatmapMax);
+        renderer->render(params, mode, heatmap ? gl::OutputMode::Heatmap : gl::OutputMode::Radiance, std::max(1, size.x), std::max(1, size.y));
+        frameMsSmoothed = frameMsSmoothed == 0.0 ? dt * 1000.0 : 0.9 * frameMsSmoothed + 0.1 * dt * 1000.0;
+        if (overlay) {
+            const auto& st = renderer->stats();
+            ui.frameMs = frameMsSmoothed;
+            ui.fps = frameMsSmoothed > 0.0 ? 1000.0 / frameMsSmoothed : 0.0;
+            ui.lights = renderer->lightCount();
+            ui.lightsInView = st.lightsInView;
+            ui.clusters = st.clusters;
+            ui.pairs = st.pairs;
+            ui.clusterMiB = static_cast<double>(st.clusterCpuBytes + st.clusterGpuBytes) / (1024.0 * 1024.0);
+            for (const auto& p : renderer->timer().latest())
+                if (p.name == "ClusterAssign") ui.assignMs = p.cpuMs;
+            ui.passes = renderer->timer().report();
+            ui.connection = src.net ? fmt::format("{} ({})", opt.server, toString(src.net->state())) : "none (--no-server)";
+            ui.shadingMode = static_cast<int>(mode);
+            ui.heatmap = heatmap;
+            glBindFramebuffer(GL_FRAMEBUFFER, 0);
+            glViewport(0, 0, std::max(1, size.x), std::max(1, size.y));
+            overlay->draw(ui);
+            mode = static_cast<gl::ShadingMode>(ui.shadingMode);
+            heatmap = ui.heatmap;
+        }
         window->swapBuffers();
         ++framesThisSecond;
         if (now - secondStart >= std::chrono::seconds(1)) {
@@ -247,6 +379,11 @@ int runWindow(const Options& opt, const lw::Scene& scene, LightSource& src, floa
                                                              renderer->lightCount(), link).c_str());
             framesThisSecond = 0;
             secondStart = now;
+            if (src.net) {
+                const uint64_t bytes = src.net->stats().bytesReceived;
+                ui.bytesPerSecond = static_cast<double>(bytes - bytesAtSecondStart);
+                bytesAtSecondStart = bytes;
+            }
         }
     }
     return 0;
@@ -275,6 +412,15 @@ int main(int argc, char** argv) {
     app.add_option("--auth-token", opt.authToken, "token the server requires, if any");
     app.add_option("--light-budget", opt.lightBudget, "most lights this client wants (0: all)")->capture_default_str();
     app.add_option("--log-level", opt.logLevel, "debug, info, warn, error or off")->capture_default_str();
+    app.add_option("--shading", opt.shading, "light-to-pixel mapping: clustered (CPU cascaded clusters), tiled (depth pre-pass + 2D tiles) "
+                   "or brute (every light at every pixel)")->capture_default_str()->check(CLI::IsMember({"clustered", "tiled", "brute"}));
+    app.add_flag("--heatmap", opt.heatmap, "headless: write a heat map of lights evaluated per pixel instead of the image, and print the "
+                 "lighting computations");
+    app.add_option("--heatmap-max", opt.heatmapMax, "lights per pixel drawn red in the heat map (default: the frame's maximum)");
+    app.add_option("--camera-path", opt.cameraPath, "headless: render --frames frames along this camera path of the scene's sidecar; "
+                   "--out (and --linear-out) then name directories");
+    app.add_option("--cluster-tiles", opt.tilesY, "rows of screen tiles in the nearest cluster cascade (default 8)")->check(CLI::Range(1, 4096));
+    app.add_option("--assign-threads", opt.threads, "threads for the cluster light assignment (default: all cores)");
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
