@@ -69,7 +69,7 @@ void main() { smCount = gl_SMCountNV; }
 )",
                                                     "sm_count.comp", error);
     if (!program) return 0;
-    gl::Buffer buffer = createBuffer(sizeof(uint32_t), GL_DYNAMIC_READ);
+    gl::Buffer buffer = createBuffer(sizeof(uint32_t), true);
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, buffer.handle());
     glUseProgram(program.handle());
     glDispatchCompute(1, 1, 1);
@@ -82,11 +82,12 @@ void main() { smCount = gl_SMCountNV; }
 
 }  // namespace
 
-gl::Buffer createBuffer(size_t bytes, GLenum usage) {
+gl::Buffer createBuffer(size_t bytes, bool readBack) {
     GLuint name = 0;
     glCreateBuffers(1, &name);
     gl::Buffer buffer(name);
-    glNamedBufferData(name, GLsizeiptr(std::max<size_t>(bytes, 4)), nullptr, usage);
+    glNamedBufferStorage(name, GLsizeiptr(std::max<size_t>(bytes, 4)), nullptr,
+                         GL_DYNAMIC_STORAGE_BIT | (readBack ? GL_CLIENT_STORAGE_BIT : 0));
     return buffer;
 }
 

@@ -44,8 +44,11 @@ struct PrimitivesOptions {
 enum class ReduceOp { Sum, Min, Max };
 
 // A buffer object that exists at once (glCreateBuffers: the DSA calls used here need that; glGenBuffers
-// names only become objects on first bind) with `bytes` of undefined content.
-gl::Buffer createBuffer(size_t bytes, GLenum usage = GL_DYNAMIC_COPY);
+// names only become objects on first bind) with `bytes` of undefined content. Immutable storage with only
+// GL_DYNAMIC_STORAGE_BIT: the driver cannot move it to system memory after a read-back (NVIDIA's
+// heuristics do that to glBufferData storage, and then a device copy runs at PCIe speed); `readBack`
+// asks for client-side storage instead, for small buffers the CPU reads every frame.
+gl::Buffer createBuffer(size_t bytes, bool readBack = false);
 
 // Which elements a split puts first (and a compaction keeps).
 struct SplitPredicate {
