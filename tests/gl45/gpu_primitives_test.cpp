@@ -77,6 +77,11 @@ std::string configName(const testing::TestParamInfo<Config>& info) {
            (info.param.forceSharedMemory ? "_shared" : "_default") + "_radix" + std::to_string(info.param.radixBits);
 }
 
+// Without it GoogleTest prints the struct's bytes, padding included: test names that change between runs.
+void PrintTo(const Config& c, std::ostream* os) {
+    *os << "P=" << c.maxWorkgroups << (c.forceSharedMemory ? " shared" : " default") << " radix" << c.radixBits;
+}
+
 class Primitives : public testing::TestWithParam<Config> {
 protected:
     void SetUp() override {
