@@ -40,7 +40,7 @@ bool FrameReader::parseHeader() {
     }
     const uint8_t type = typeByte & kFrameTypeMask;
     if (!isKnownMessageType(type)) {
-        std::snprintf(text, sizeof text, "unknown message type %u (expected 1..7)", type);
+        std::snprintf(text, sizeof text, "unknown message type %u (expected 1..9)", type);
         fail(ErrorCode::MalformedFrame, text);
         return false;
     }
@@ -74,6 +74,24 @@ bool FrameReader::finishFrame() {
         return false;
     }
     ready_.push_back(Frame{type_, std::move(out)});
+    return true;
+}
+
+bool decodePayload(std::span<const uint8_t> payload, bool compact, LightUpdate& out, const QuantizationContext& ctx) {
+    ReadStream stream(payload);
+    LightUpdate message;
+    message.compact = compact;
+    if (!message.serialize(stream, ctx) || !stream.atEndWithZeroPadding()) return false;
+    out = std::move(message);
+    return true;
+}
+
+bool decodePayload(std::span<const uint8_t> payload, bool compact, LightUpdatePart& out, const QuantizationContext& ctx) {
+    ReadStream stream(payload);
+    LightUpdatePart message;
+    message.update.compact = compact;
+    if (!message.serialize(stream, ctx) || !stream.atEndWithZeroPadding()) return false;
+    out = std::move(message);
     return true;
 }
 

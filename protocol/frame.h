@@ -43,7 +43,7 @@ bool appendFrame(std::vector<uint8_t>& out, const M& message, const Quantization
     }
     const uint32_t length = static_cast<uint32_t>(out.size() - start - kFrameHeaderBytes);
     for (int i = 0; i < 4; ++i) out[start + i] = static_cast<uint8_t>(length >> (8 * i));
-    out[start + 4] = static_cast<uint8_t>(M::kType);
+    out[start + 4] = static_cast<uint8_t>(frameTypeOf(message));
     return true;
 }
 
@@ -70,6 +70,17 @@ bool decodePayload(std::span<const uint8_t> payload, M& out, const QuantizationC
 template <class M>
 bool decode(const Frame& frame, M& out, const QuantizationContext& ctx = {}) {
     return frame.type == M::kType && decodePayload(frame.payload, out, ctx);
+}
+// Updates come in either layout; the frame type says which (kCapabilityFieldDeltas).
+bool decodePayload(std::span<const uint8_t> payload, bool compact, LightUpdate& out, const QuantizationContext& ctx);
+bool decodePayload(std::span<const uint8_t> payload, bool compact, LightUpdatePart& out, const QuantizationContext& ctx);
+inline bool decode(const Frame& frame, LightUpdate& out, const QuantizationContext& ctx = {}) {
+    const bool compact = frame.type == MessageType::LightUpdateCompact;
+    return (compact || frame.type == MessageType::LightUpdate) && decodePayload(frame.payload, compact, out, ctx);
+}
+inline bool decode(const Frame& frame, LightUpdatePart& out, const QuantizationContext& ctx = {}) {
+    const bool compact = frame.type == MessageType::LightUpdatePartCompact;
+    return (compact || frame.type == MessageType::LightUpdatePart) && decodePayload(frame.payload, compact, out, ctx);
 }
 
 // Compresses the frame in `frame` (header + payload, as appendFrame writes it) in place when its

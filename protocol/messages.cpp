@@ -17,12 +17,14 @@ const char* toString(MessageType type) {
         case MessageType::KeepAlive: return "KeepAlive";
         case MessageType::Error: return "Error";
         case MessageType::LightUpdatePart: return "LightUpdatePart";
+        case MessageType::LightUpdateCompact: return "LightUpdateCompact";
+        case MessageType::LightUpdatePartCompact: return "LightUpdatePartCompact";
     }
     return "unknown";
 }
 
 bool isKnownMessageType(uint8_t type) {
-    return type >= static_cast<uint8_t>(MessageType::Hello) && type <= static_cast<uint8_t>(MessageType::LightUpdatePart);
+    return type >= static_cast<uint8_t>(MessageType::Hello) && type <= static_cast<uint8_t>(MessageType::LightUpdatePartCompact);
 }
 
 const char* toString(ErrorCode code) {
@@ -138,6 +140,7 @@ namespace {
 constexpr uint8_t kKnownMaskBits = kAllFields | FieldPositionDelta | FieldRemoved;
 // Smallest delta a reader can meet: 1 id bit (dense) + 8 mask bits. Bounds the count before allocating.
 constexpr size_t kMinLightDeltaBits = 9;
+constexpr size_t kMinCompactLightDeltaBits = 2;  // dense id bit + "same shape" bit
 
 bool isValidMask(uint32_t mask) {
     if ((mask & ~uint32_t{kKnownMaskBits}) != 0) return false;
@@ -151,23 +154,38 @@ int16_t unzigzag16(uint32_t z) { return static_cast<int16_t>(static_cast<uint16_
 // Smallest class c in [0, 3] whose 4 (c + 1) bits hold z.
 uint32_t deltaClass(uint32_t z) { return z < 16u ? 0u : z < 256u ? 1u : z < 4096u ? 2u : 3u; }
 
+// One int16 code change: a 2-bit class c, then zigzag(d) in 4 (c + 1) bits.
 template <class Stream>
-bool serializePositionDelta(Stream& stream, PositionCodeDelta& delta) {
-    for (int axis = 0; axis < 3; ++axis) {
-        uint32_t z = zigzag16(delta[axis]);
-        uint32_t cls = deltaClass(z);
-        LW_SERIALIZE_CHECK(stream.serializeBits(cls, 2));
-        LW_SERIALIZE_CHECK(stream.serializeBits(z, 4 * static_cast<int>(cls + 1)));
-        if constexpr (Stream::isReading) {
-            if (deltaClass(z) != cls) return false;  // not the shortest class: one encoding per value
-            delta[axis] = unzigzag16(z);
-        }
+bool serializeCodeDelta(Stream& stream, int16_t& delta) {
+    uint32_t z = zigzag16(delta);
+    uint32_t cls = deltaClass(z);
+    LW_SERIALIZE_CHECK(stream.serializeBits(cls, 2));
+    LW_SERIALIZE_CHECK(stream.serializeBits(z, 4 * static_cast<int>(cls + 1)));
+    if constexpr (Stream::isReading) {
+        if (deltaClass(z) != cls) return false;  // not the shortest class: one encoding per value
+        delta = unzigzag16(z);
     }
     return true;
 }
 
+// Reads into `values`; writes and measures from a copy, so the message is never modified.
+template <class Stream, size_t N>
+bool serializeCodeDeltas(Stream& stream, std::array<int16_t, N>& values) {
+    std::array<int16_t, N> copy = values;
+    for (size_t i = 0; i < N; ++i) LW_SERIALIZE_CHECK(serializeCodeDelta(stream, copy[i]));
+    if constexpr (Stream::isReading) values = copy;
+    return true;
+}
+
 template <class Stream>
-bool serializeLightFields(Stream& stream, uint32_t mask, lw::Light& light, const QuantizationContext& ctx) {
+bool serializePositionDelta(Stream& stream, PositionCodeDelta& delta) {
+    return serializeCodeDeltas(stream, delta);
+}
+
+// `codeDeltas` (compact layout only): fields among kCodeDeltaFields sent as code changes instead.
+template <class Stream>
+bool serializeLightFields(Stream& stream, uint32_t mask, uint32_t codeDeltas, LightDelta& delta, const QuantizationContext& ctx) {
+    lw::Light& light = delta.value;
     if (mask & FieldType) {
         uint32_t type = static_cast<uint32_t>(light.type);  // a writer's invalid enum fails the 2-bit check
         LW_SERIALIZE_CHECK(stream.serializeBits(type, 2));
@@ -186,7 +204,9 @@ bool serializeLightFields(Stream& stream, uint32_t mask, lw::Light& light, const
                 ctx.sceneBounds);
         }
     }
-    if (mask & FieldDirection) {
+    if ((mask & FieldDirection) && (codeDeltas & FieldDirection)) {
+        LW_SERIALIZE_CHECK(serializeCodeDeltas(stream, delta.directionDelta));
+    } else if (mask & FieldDirection) {
         OctCode code;
         if constexpr (Stream::isWriting) code = encodeOctahedral(light.direction, kDirectionBitsPerAxis);
         constexpr uint32_t maxCode = octMaxCode(kDirectionBitsPerAxis);
@@ -194,13 +214,19 @@ bool serializeLightFields(Stream& stream, uint32_t mask, lw::Light& light, const
         LW_SERIALIZE_CHECK(stream.serializeInt(code.v, 0u, maxCode));
         if constexpr (Stream::isReading) light.direction = decodeOctahedral(code, kDirectionBitsPerAxis);
     }
-    if (mask & FieldIntensity) {
+    if ((mask & FieldIntensity) && (codeDeltas & FieldIntensity)) {
+        LW_SERIALIZE_CHECK(serializeCodeDeltas(stream, delta.intensityDelta));
+    } else if (mask & FieldIntensity) {
         uint32_t code = 0;
         if constexpr (Stream::isWriting) code = encodeRgb9e5(light.intensity);
         LW_SERIALIZE_CHECK(stream.serializeBits(code, 32));
         if constexpr (Stream::isReading) light.intensity = decodeRgb9e5(code);
     }
-    if (mask & FieldRange) {
+    if ((mask & FieldRange) && (codeDeltas & FieldRange)) {
+        int16_t change = delta.rangeDelta;
+        LW_SERIALIZE_CHECK(serializeCodeDelta(stream, change));
+        if constexpr (Stream::isReading) delta.rangeDelta = change;
+    } else if (mask & FieldRange) {
         uint32_t code = 0;
         if constexpr (Stream::isWriting) code = encodeRange(light.rangeMeters);
         LW_SERIALIZE_CHECK(stream.serializeBits(code, 16));
@@ -246,19 +272,88 @@ bool serializeDeltaId(Stream& stream, uint32_t& id, bool first, uint32_t previou
     return true;
 }
 
+// Compact layout: the gap after "previous + 1" in a 2-bit class of 3, 6 or 12 bits, or a varint.
+uint32_t gapClass(uint64_t gap) { return gap < 8u ? 0u : gap < 64u ? 1u : gap < 4096u ? 2u : 3u; }
+constexpr int kGapClassBits[3] = {3, 6, 12};
+
 template <class Stream>
-bool serializeDelta(Stream& stream, LightDelta& delta, bool first, uint32_t previousId,
+bool serializeCompactDeltaId(Stream& stream, uint32_t& id, bool first, uint32_t previous) {
+    if (first) return serializeDeltaId(stream, id, true, previous);
+    if constexpr (Stream::isWriting) {
+        if (id <= previous) return false;
+    } else {
+        if (previous == UINT32_MAX) return false;
+    }
+    bool dense = id == previous + 1;
+    LW_SERIALIZE_CHECK(stream.serializeBool(dense));
+    if (dense) {
+        if constexpr (Stream::isReading) id = previous + 1;
+        return true;
+    }
+    uint64_t gap = uint64_t{id} - previous - 2;
+    uint32_t cls = gapClass(gap);
+    LW_SERIALIZE_CHECK(stream.serializeBits(cls, 2));
+    if (cls < 3) {
+        uint32_t g = static_cast<uint32_t>(gap);
+        LW_SERIALIZE_CHECK(stream.serializeBits(g, kGapClassBits[cls]));
+        gap = g;
+    } else {
+        LW_SERIALIZE_CHECK(stream.serializeVarint(gap));
+    }
+    if (gapClass(gap) != cls) return false;  // one encoding per id
+    const uint64_t value = uint64_t{previous} + 2 + gap;
+    if (value > UINT32_MAX) return false;
+    if constexpr (Stream::isReading) id = static_cast<uint32_t>(value);
+    return true;
+}
+
+// The shape of a delta in the compact layout: its mask and which fields are code changes.
+struct DeltaShape {
+    uint32_t mask = 0;
+    uint32_t codeDeltas = 0;
+    bool operator==(const DeltaShape&) const = default;
+};
+
+template <class Stream>
+bool serializeDelta(Stream& stream, LightDelta& delta, bool first, uint32_t previousId, DeltaShape& previousShape, bool compact,
                     const QuantizationContext& ctx) {
-    LW_SERIALIZE_CHECK(serializeDeltaId(stream, delta.id, first, previousId));
-    uint32_t mask = delta.mask;
-    LW_SERIALIZE_CHECK(stream.serializeBits(mask, 8));
-    if (!isValidMask(mask)) return false;
+    DeltaShape shape{delta.mask, delta.codeDeltas};
+    if (compact) {
+        LW_SERIALIZE_CHECK(serializeCompactDeltaId(stream, delta.id, first, previousId));
+        bool repeat = !first && shape == previousShape;
+        LW_SERIALIZE_CHECK(stream.serializeBool(repeat));
+        if (repeat && first) return false;
+        if (repeat) {
+            shape = previousShape;
+        } else {
+            LW_SERIALIZE_CHECK(stream.serializeBits(shape.mask, 8));
+            if (!isValidMask(shape.mask)) return false;
+            if constexpr (Stream::isWriting) {
+                if ((shape.codeDeltas & ~(shape.mask & kCodeDeltaFields)) != 0) return false;  // caller bug
+            }
+            for (uint32_t field : {uint32_t{FieldDirection}, uint32_t{FieldIntensity}, uint32_t{FieldRange}}) {
+                if (!(shape.mask & field)) continue;
+                bool asDelta = (shape.codeDeltas & field) != 0;
+                LW_SERIALIZE_CHECK(stream.serializeBool(asDelta));
+                if constexpr (Stream::isReading) shape.codeDeltas = asDelta ? (shape.codeDeltas | field) : (shape.codeDeltas & ~field);
+            }
+            if constexpr (Stream::isReading) shape.codeDeltas &= shape.mask;
+        }
+    } else {
+        if (delta.codeDeltas != 0) return false;  // code changes exist only in the compact layout
+        LW_SERIALIZE_CHECK(serializeDeltaId(stream, delta.id, first, previousId));
+        LW_SERIALIZE_CHECK(stream.serializeBits(shape.mask, 8));
+        if (!isValidMask(shape.mask)) return false;
+    }
+    previousShape = shape;
+    const uint32_t mask = shape.mask;
     if constexpr (Stream::isReading) {
         delta.mask = static_cast<uint8_t>(mask);
+        delta.codeDeltas = static_cast<uint8_t>(shape.codeDeltas);
         delta.value = lw::Light{};
         delta.value.id = delta.id;
     }
-    LW_SERIALIZE_CHECK(serializeLightFields(stream, mask, delta.value, ctx));
+    LW_SERIALIZE_CHECK(serializeLightFields(stream, mask, shape.codeDeltas, delta, ctx));
     if (mask & FieldPositionDelta) {
         if constexpr (Stream::isReading) {
             LW_SERIALIZE_CHECK(serializePositionDelta(stream, delta.positionDelta));
@@ -284,12 +379,13 @@ bool LightUpdate::serialize(Stream& stream, const QuantizationContext& ctx) {
 
     if constexpr (Stream::isReading) {
         // Hostile counts die here, before any allocation.
-        if (count > stream.bitsRemaining() / kMinLightDeltaBits) return false;
+        if (count > stream.bitsRemaining() / (compact ? kMinCompactLightDeltaBits : kMinLightDeltaBits)) return false;
         deltas.clear();
         deltas.resize(static_cast<size_t>(count));
         uint32_t previous = 0;
+        DeltaShape shape;
         for (size_t i = 0; i < deltas.size(); ++i) {
-            LW_SERIALIZE_CHECK(serializeDelta(stream, deltas[i], i == 0, previous, ctx));
+            LW_SERIALIZE_CHECK(serializeDelta(stream, deltas[i], i == 0, previous, shape, compact, ctx));
             previous = deltas[i].id;
         }
     } else {
@@ -305,10 +401,11 @@ bool LightUpdate::serialize(Stream& stream, const QuantizationContext& ctx) {
             std::sort(order.begin(), order.end(), byId);
         }
         uint32_t previous = 0;
+        DeltaShape shape;
         for (size_t i = 0; i < deltas.size(); ++i) {
             LightDelta& delta = deltas[sorted ? i : order[i]];
             if (delta.value.id != delta.id) return false;  // the documented invariant; catches stale copies
-            LW_SERIALIZE_CHECK(serializeDelta(stream, delta, i == 0, previous, ctx));
+            LW_SERIALIZE_CHECK(serializeDelta(stream, delta, i == 0, previous, shape, compact, ctx));
             previous = delta.id;
         }
     }
@@ -340,6 +437,7 @@ std::vector<LightUpdatePart> splitUpdate(LightUpdate update, size_t maxDeltasPer
         out[i].partCount = static_cast<uint32_t>(parts);
         out[i].update.baseVersion = update.baseVersion;
         out[i].update.version = update.version;
+        out[i].update.compact = update.compact;
         const size_t begin = i * maxDeltasPerPart, end = std::min(update.deltas.size(), begin + maxDeltasPerPart);
         out[i].update.deltas.assign(update.deltas.begin() + static_cast<std::ptrdiff_t>(begin),
                                     update.deltas.begin() + static_cast<std::ptrdiff_t>(end));
@@ -357,6 +455,8 @@ PositionCode applyPositionCodeDelta(PositionCode from, const PositionCodeDelta& 
     return {static_cast<uint16_t>(from.x + static_cast<uint16_t>(d[0])), static_cast<uint16_t>(from.y + static_cast<uint16_t>(d[1])),
             static_cast<uint16_t>(from.z + static_cast<uint16_t>(d[2]))};
 }
+
+int codeDeltaBits(int16_t delta) { return 2 + 4 * static_cast<int>(deltaClass(zigzag16(delta)) + 1); }
 
 int positionDeltaBits(const PositionCodeDelta& delta) {
     int bits = 0;
@@ -382,9 +482,42 @@ lw::Light applyDelta(const lw::Light& old, const LightDelta& delta) {
     const lw::Light& v = delta.value;
     if (delta.mask & FieldType) light.type = v.type;
     if (delta.mask & FieldPosition) light.position = v.position;
-    if (delta.mask & FieldDirection) light.direction = v.direction;
-    if (delta.mask & FieldIntensity) light.intensity = v.intensity;
-    if (delta.mask & FieldRange) light.rangeMeters = v.rangeMeters;
+    if (delta.mask & FieldDirection) {
+        if (delta.codeDeltas & FieldDirection) {
+            // The held direction re-encodes to the code it was sent as (quantize.h); clamping only
+            // matters for a hostile sender.
+            const OctCode from = encodeOctahedral(old.direction, kDirectionBitsPerAxis);
+            const auto step = [](uint32_t code, int16_t d) {
+                return static_cast<uint32_t>(std::clamp<int64_t>(int64_t{code} + d, 0, octMaxCode(kDirectionBitsPerAxis)));
+            };
+            light.direction = decodeOctahedral(OctCode{step(from.u, delta.directionDelta[0]), step(from.v, delta.directionDelta[1])},
+                                               kDirectionBitsPerAxis);
+        } else {
+            light.direction = v.direction;
+        }
+    }
+    if (delta.mask & FieldIntensity) {
+        if (delta.codeDeltas & FieldIntensity) {
+            // Mantissas change, the shared exponent stays (RGB9E5: r | g << 9 | b << 18 | e << 27).
+            const uint32_t from = encodeRgb9e5(old.intensity);
+            uint32_t code = from & (0x1fu << 27);
+            for (int c = 0; c < 3; ++c) {
+                const int64_t m = int64_t{(from >> (9 * c)) & 0x1ffu} + delta.intensityDelta[static_cast<size_t>(c)];
+                code |= static_cast<uint32_t>(std::clamp<int64_t>(m, 0, 0x1ff)) << (9 * c);
+            }
+            light.intensity = decodeRgb9e5(code);
+        } else {
+            light.intensity = v.intensity;
+        }
+    }
+    if (delta.mask & FieldRange) {
+        if (delta.codeDeltas & FieldRange) {
+            const uint16_t from = encodeRange(old.rangeMeters);
+            light.rangeMeters = decodeRange(static_cast<uint16_t>(from + static_cast<uint16_t>(delta.rangeDelta)));
+        } else {
+            light.rangeMeters = v.rangeMeters;
+        }
+    }
     if (delta.mask & FieldCone) light.cosInner = v.cosInner, light.cosOuter = v.cosOuter;
     return light;
 }

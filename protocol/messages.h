@@ -31,7 +31,10 @@ constexpr uint32_t kMaxErrorTextLength = 512;
 constexpr uint32_t kCapabilityZstd = 1u << 0;           // frames may carry kFrameFlagZstd (frame.h)
 constexpr uint32_t kCapabilityPositionDelta = 1u << 1;  // deltas may carry FieldPositionDelta
 constexpr uint32_t kCapabilityMultipart = 1u << 2;      // updates may come as LightUpdatePart frames
-constexpr uint32_t kKnownCapabilities = kCapabilityZstd | kCapabilityPositionDelta | kCapabilityMultipart;
+// Updates may come in the compact layout (MessageType::LightUpdateCompact / LightUpdatePartCompact):
+// repeated masks, short id gaps, and direction, intensity and range as changes of their codes.
+constexpr uint32_t kCapabilityFieldDeltas = 1u << 3;
+constexpr uint32_t kKnownCapabilities = kCapabilityZstd | kCapabilityPositionDelta | kCapabilityMultipart | kCapabilityFieldDeltas;
 
 enum class MessageType : uint8_t {
     Hello = 1,
@@ -41,6 +44,10 @@ enum class MessageType : uint8_t {
     KeepAlive = 5,
     Error = 6,
     LightUpdatePart = 7,  // kCapabilityMultipart: one part of an update too large for one frame
+    // kCapabilityFieldDeltas: the same messages in the compact delta layout (LightUpdate::compact). A
+    // type of its own, so a frame says which layout it holds and an older peer never meets it.
+    LightUpdateCompact = 8,
+    LightUpdatePartCompact = 9,
 };
 const char* toString(MessageType type);
 bool isKnownMessageType(uint8_t type);
@@ -169,11 +176,37 @@ PositionCodeDelta positionCodeDelta(PositionCode from, PositionCode to);
 PositionCode applyPositionCodeDelta(PositionCode from, const PositionCodeDelta& delta);
 int positionDeltaBits(const PositionCodeDelta& delta);  // on the wire
 
+// The compact layout (LightUpdate::compact, kCapabilityFieldDeltas) differs from the one above in
+// three places; the field codes and their bounds are the same, so nothing is lost:
+//   id    first a varint; then 1 bit "previous + 1", else a 2-bit class c and (id - previous - 2) in
+//         3, 6 or 12 bits for c = 0, 1, 2, or a varint for c = 3 (the smallest class that holds it).
+//         A light's VPLs have consecutive ids with gaps where a path missed or nothing changed.
+//   mask  1 bit "same shape as the previous delta" (never on the first), else the 8 mask bits, then
+//         for each of direction, intensity, range in the mask 1 bit "sent as a change of its code".
+//         The VPLs of one moving light mostly change the same fields.
+//   code changes, each in the position delta's per-value class code (2 + 4..16 bits):
+//     direction  u, v: new - old octahedral code (each in [0, octMaxCode(12)]);
+//     intensity  r, g, b: new - old RGB9E5 mantissa, the exponent unchanged (else it is sent whole);
+//     range      new - old 16-bit range code modulo 2^16.
+//   A receiver applies them to the codes of the values it holds (decode -> encode is exact for every
+//   code), so it lands on the very codes the sender holds. Results outside a field's codes are
+//   clamped: only a hostile sender produces them, and it could send any valid value anyway.
+using DirectionCodeDelta = std::array<int16_t, 2>;
+using IntensityCodeDelta = std::array<int16_t, 3>;
+constexpr uint8_t kCodeDeltaFields = FieldDirection | FieldIntensity | FieldRange;
+int codeDeltaBits(int16_t delta);  // 2 + 4..16 bits on the wire
+
 struct LightDelta {
     uint32_t id = 0;
     uint8_t mask = 0;  // FieldMask bits
     lw::Light value;   // only the masked fields are meaningful and serialized; value.id == id
     PositionCodeDelta positionDelta{};  // with FieldPositionDelta only
+    // Compact layout only: the masked fields among kCodeDeltaFields that are sent as code changes
+    // (their value fields are then not meaningful until applyDelta).
+    uint8_t codeDeltas = 0;
+    DirectionCodeDelta directionDelta{};
+    IntensityCodeDelta intensityDelta{};
+    int16_t rangeDelta = 0;
 };
 
 // A full VPL record (type, position, direction, intensity, range) with a dense id is 131 bits.
@@ -192,6 +225,8 @@ struct LightUpdate {
     uint64_t baseVersion = 0;  // the version this applies on top of; 0 = full snapshot
     uint64_t version = 0;      // > baseVersion unless baseVersion == 0
     std::vector<LightDelta> deltas;
+    // Not on the wire as a field: the frame type says it (LightUpdateCompact). Code deltas need it.
+    bool compact = false;
 
     template <class Stream>
     bool serialize(Stream& stream, const QuantizationContext& ctx);
@@ -211,6 +246,16 @@ struct LightUpdatePart {
     template <class Stream>
     bool serialize(Stream& stream, const QuantizationContext& ctx);
 };
+
+// The frame type a message goes out as: M::kType, except for updates in the compact layout.
+template <class M>
+MessageType frameTypeOf(const M&) {
+    return M::kType;
+}
+inline MessageType frameTypeOf(const LightUpdate& m) { return m.compact ? MessageType::LightUpdateCompact : MessageType::LightUpdate; }
+inline MessageType frameTypeOf(const LightUpdatePart& m) {
+    return m.update.compact ? MessageType::LightUpdatePartCompact : MessageType::LightUpdatePart;
+}
 
 // Splits `update` into parts of at most `maxDeltasPerPart` deltas each (sorted by id first).
 std::vector<LightUpdatePart> splitUpdate(LightUpdate update, size_t maxDeltasPerPart);

@@ -17,8 +17,8 @@ ClusterAssigner::ClusterAssigner(unsigned threads) {
     threads_ = threads != 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
 }
 
-// Pass 1 (per worker, over its share of the lights): every cluster each light reaches, appended to the
-// worker's scratch, and a per-cluster count. Then one prefix sum over clusters and workers gives each
+// Pass 1 (per worker, over its share of the lights): the runs of clusters each light reaches, appended
+// to the worker's scratch, and a per-cluster count. Then one prefix sum over clusters and workers gives each
 // worker its write cursor per cluster, so pass 2 scatters without atomics and the order inside a cluster
 // is ascending light number whatever the thread count.
 template <class Workers, class Traverse>
@@ -45,21 +45,28 @@ static void runPasses(unsigned workerCount, std::span<const Light> lights, uint3
     auto work = [&](unsigned w, auto& sync) {
         auto& wk = workers[w];
         const size_t b = std::min(n, w * per), e = std::min(n, b + per);
-        wk.clusterIds.clear();
+        wk.spans.clear();
         wk.lightEnds.clear();
         wk.counts.assign(clusterCount, 0u);
+        uint32_t* counts = wk.counts.data();
         for (size_t i = b; i < e; ++i) {
-            traverse(lights[i], [&](uint32_t cluster) {
-                wk.clusterIds.push_back(cluster);
-                ++wk.counts[cluster];
+            traverse(lights[i], [&](uint32_t first, uint32_t count) {
+                wk.spans.push_back(first);
+                wk.spans.push_back(count);
+                for (uint32_t cl = first; cl < first + count; ++cl) ++counts[cl];
             });
-            wk.lightEnds.push_back(static_cast<uint32_t>(wk.clusterIds.size()));
+            wk.lightEnds.push_back(static_cast<uint32_t>(wk.spans.size()));
         }
         sync();
+        uint32_t* indices = out.indices.data();
+        const uint32_t* spans = wk.spans.data();
         uint32_t at = 0;
         for (size_t i = b; i < e; ++i) {
             const uint32_t end = wk.lightEnds[i - b];
-            for (; at < end; ++at) out.indices[wk.counts[wk.clusterIds[at]]++] = static_cast<uint32_t>(i);
+            for (; at < end; at += 2) {
+                const uint32_t first = spans[at], last = first + spans[at + 1];
+                for (uint32_t cl = first; cl < last; ++cl) indices[counts[cl]++] = static_cast<uint32_t>(i);
+            }
         }
     };
     if (workerCount <= 1) {
@@ -85,7 +92,7 @@ void ClusterAssigner::assign(const ClusterGrid& grid, const glm::mat4& viewFromW
     if (workers_.size() < workerCount) workers_.resize(workerCount);
     auto traverse = [&grid, &viewFromWorld](const Light& l, auto&& visit) {
         if (l.type == LightType::Directional) return;
-        forEachCluster(grid, toViewLight(l, viewFromWorld), visit);
+        forEachClusterSpan(grid, toViewLight(l, viewFromWorld), visit);
     };
     runPasses(workerCount, lights, grid.clusterCount(), globals_, workers_, out, traverse);
     stats_.threads = workerCount;
@@ -131,7 +138,7 @@ void ClusterAssigner::assignTiles(const ClusterGrid& grid, const std::vector<flo
                     ViewBox box;
                     box.min = glm::vec3(std::min(x0 * d0, x0 * d1), std::min(y0 * d0, y0 * d1), -d1);
                     box.max = glm::vec3(std::max(x1 * d0, x1 * d1), std::max(y1 * d0, y1 * d1), -d0);
-                    if (lightOverlapsBox(inflated, box)) visit(t);
+                    if (lightOverlapsBox(inflated, box)) visit(t, 1u);
                 }
             }
     };
@@ -153,7 +160,7 @@ void ClusterAssigner::finishLists(std::span<const Light> lights, ClusterLists& o
     stats_.lightsInView = inView;
     if (out.indices.size() > indexCapacity_) dropToCapacity(lights, out);
     size_t bytes = globals_.capacity() * sizeof(uint32_t) + out.ranges.capacity() * sizeof(ClusterRange) + out.indices.capacity() * sizeof(uint32_t);
-    for (const auto& w : workers_) bytes += (w.clusterIds.capacity() + w.lightEnds.capacity() + w.counts.capacity()) * sizeof(uint32_t);
+    for (const auto& w : workers_) bytes += (w.spans.capacity() + w.lightEnds.capacity() + w.counts.capacity()) * sizeof(uint32_t);
     stats_.cpuBytes = bytes;
 }
 

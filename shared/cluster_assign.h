@@ -66,8 +66,8 @@ public:
 
 private:
     struct Worker {
-        std::vector<uint32_t> clusterIds;  // pass 1: clusters of each light, light after light
-        std::vector<uint32_t> lightEnds;   // end of each light's run in clusterIds
+        std::vector<uint32_t> spans;       // pass 1: (first cluster, count) runs of each light, light after light
+        std::vector<uint32_t> lightEnds;   // end of each light's runs in spans (in uint32 words)
         std::vector<uint32_t> counts;      // per cluster; becomes the write cursor after the prefix sum
     };
     void finishLists(std::span<const Light> lights, ClusterLists& out, unsigned workers);
@@ -84,7 +84,11 @@ private:
 
 // Visits every cluster a view-space light may reach (sphere stepping through slices, tile rows and
 // tile columns, each step shrinking the sphere to its part inside the slab/wedge; then the cone and
-// half-space tests per cluster). Exposed for tests and the lighting-computation harness.
+// half-space tests), as runs of consecutive cluster numbers: visitSpan(firstCluster, count). A row's
+// clusters are consecutive, and all but the spot's cone test keep a row's run in one piece.
+template <class Fn>
+void forEachClusterSpan(const ClusterGrid& grid, const ViewLight& light, Fn&& visitSpan);
+// The same, one cluster at a time (tests and the lighting-computation harness).
 template <class Fn>
 void forEachCluster(const ClusterGrid& grid, const ViewLight& light, Fn&& visit);
 

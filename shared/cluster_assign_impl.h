@@ -1,5 +1,5 @@
 #pragma once
-// forEachCluster's body (included by shared/cluster_assign.h; a template so the visit inlines).
+// forEachClusterSpan's body (included by shared/cluster_assign.h; a template so the visit inlines).
 #include <algorithm>
 #include <cmath>
 
@@ -10,10 +10,19 @@ namespace detail {
 // depth on the GPU). Growing the light by this much makes a fragment that lands in the neighbouring
 // slice still find the light there: relative 1e-3 of the radius, 1e-5 of the depth.
 inline float inflatedRadius(float radius, float depth) { return radius * 1.001f + 1e-5f * std::abs(depth) + 1e-7f; }
+// floor(x) for a tile index in a row of `tiles`, clamped to [-1, tiles] first (so the conversion is
+// defined for huge or NaN x: NaN maps to -1). Without SSE4.1, std::floor is a libm call and was a tenth of
+// the assignment's time; the callers clamp to the row anyway.
+inline int floorToInt(float x, int tiles) {
+    x = std::max(-1.0f, x);  // NaN -> -1
+    x = std::min(static_cast<float>(tiles), x);
+    const int t = static_cast<int>(x);
+    return t - (x < static_cast<float>(t) ? 1 : 0);
+}
 }  // namespace detail
 
 template <class Fn>
-void forEachCluster(const ClusterGrid& grid, const ViewLight& light, Fn&& visit) {
+void forEachClusterSpan(const ClusterGrid& grid, const ViewLight& light, Fn&& visitSpan) {
     if (light.type == LightType::Directional) return;  // global list, not per cluster
     const ClusterView& view = grid.view();
     const glm::vec3 c = light.sphereCenter;
@@ -25,12 +34,28 @@ void forEachCluster(const ClusterGrid& grid, const ViewLight& light, Fn&& visit)
     const glm::vec3* planes = grid.sidePlanes();
     for (int i = 0; i < 4; ++i)
         if (glm::dot(planes[i], c) < -r) return;
-    const float dmin = std::max(d - r, view.nearMeters);
-    const float dmax = std::min(d + r, view.farMeters);
-    const float invTanX = 1.0f / grid.tanHalfX();
-    const float invTanY = 1.0f / grid.tanHalfY();
     const bool isSpot = light.type == LightType::Spot && light.cosOuter > -1.0f;
     const bool isVpl = light.type == LightType::Vpl;
+    // View-space box of what the light can reach: the sphere's, or for a VPL the box of the hemisphere in
+    // front of its surface (along an axis the hemisphere reaches r on the normal's side and r * sin of
+    // the normal's angle to the axis on the other). It trims slices, rows and columns below.
+    glm::vec3 lo = c - glm::vec3(r), hi = c + glm::vec3(r);
+    if (isVpl) {
+        for (int a = 0; a < 3; ++a) {
+            const float na = light.direction[a];
+            const float side = r * std::sqrt(std::max(0.0f, 1.0f - na * na));
+            hi[a] = c[a] + (na >= 0.0f ? r : side);
+            lo[a] = c[a] - (na <= 0.0f ? r : side);
+        }
+    }
+    const float dmin = std::max(-hi.z, view.nearMeters);
+    const float dmax = std::min(-lo.z, view.farMeters);
+    if (!(dmin <= dmax)) return;
+    const float invTanX = 1.0f / grid.tanHalfX();
+    const float invTanY = 1.0f / grid.tanHalfY();
+    const glm::vec3 absDirection = glm::abs(light.direction) * 1.001f;
+    const float planeOffset = glm::dot(light.position, light.direction) - 1e-6f * d;
+    const float coneRange = detail::inflatedRadius(light.range, d);
     const std::vector<ViewBox>& boxes = grid.boxes();
     const auto& cascades = grid.cascades();
     const int c0 = grid.cascadeOf(dmin);
@@ -63,11 +88,12 @@ void forEachCluster(const ClusterGrid& grid, const ViewLight& light, Fn&& visit)
             }
             if (r2 < 0.0f) continue;
             const float sr = std::sqrt(r2);
-            const float yLo = c.y - sr, yHi = c.y + sr;
+            const float yLo = std::max(c.y - sr, lo.y), yHi = std::min(c.y + sr, hi.y);
+            if (!(yLo <= yHi)) continue;
             const float ndcYLo = std::min(yLo * iza, yLo * iz1) * invTanY;
             const float ndcYHi = std::max(yHi * iza, yHi * iz1) * invTanY;
-            int ty0 = static_cast<int>(std::floor((ndcYLo + 1.0f) * tilesPerNdcY));
-            int ty1 = static_cast<int>(std::floor((ndcYHi + 1.0f) * tilesPerNdcY));
+            int ty0 = detail::floorToInt((ndcYLo + 1.0f) * tilesPerNdcY, k.tilesY);
+            int ty1 = detail::floorToInt((ndcYHi + 1.0f) * tilesPerNdcY, k.tilesY);
             if (ty1 < 0 || ty0 >= k.tilesY) continue;
             ty0 = std::max(ty0, 0);
             ty1 = std::min(ty1, k.tilesY - 1);
@@ -87,40 +113,72 @@ void forEachCluster(const ClusterGrid& grid, const ViewLight& light, Fn&& visit)
                     rr2 -= sb * sb;
                 }
                 const float rr = std::sqrt(std::max(rr2, 0.0f));
-                const float xLo = c.x - rr, xHi = c.x + rr;
+                const float xLo = std::max(c.x - rr, lo.x), xHi = std::min(c.x + rr, hi.x);
+                if (!(xLo <= xHi)) continue;
                 const float ndcXLo = std::min(xLo * iza, xLo * iz1) * invTanX;
                 const float ndcXHi = std::max(xHi * iza, xHi * iz1) * invTanX;
-                int tx0 = static_cast<int>(std::floor((ndcXLo + 1.0f) * tilesPerNdcX));
-                int tx1 = static_cast<int>(std::floor((ndcXHi + 1.0f) * tilesPerNdcX));
+                int tx0 = detail::floorToInt((ndcXLo + 1.0f) * tilesPerNdcX, k.tilesX);
+                int tx1 = detail::floorToInt((ndcXHi + 1.0f) * tilesPerNdcX, k.tilesX);
                 if (tx1 < 0 || tx0 >= k.tilesX) continue;
                 tx0 = std::max(tx0, 0);
                 tx1 = std::min(tx1, k.tilesX - 1);
                 const uint32_t rowBase = k.firstCluster + (static_cast<uint32_t>(s) * k.tilesY + static_cast<uint32_t>(ty)) * k.tilesX;
-                for (int tx = tx0; tx <= tx1; ++tx) {
+                // Every test below is monotone along the row (the tile planes' signed distances fall with
+                // tx, a box's support along the VPL normal rises or falls with tx), so each can only trim
+                // the run at one end: the row's clusters stay one contiguous run, visited as a span.
+                auto outside = [&](int tx) {
                     const float qa = (c.x - slopeX[tx] * rd) * normX[tx];
                     const float qb = (slopeX[tx + 1] * rd - c.x) * normX[tx + 1];
-                    if (qa < -rr || qb < -rr) continue;
-                    const uint32_t cluster = rowBase + static_cast<uint32_t>(tx);
-                    if (isSpot) {
-                        const ViewBox& b = boxes[cluster];
+                    return qa < -rr || qb < -rr;
+                };
+                while (tx0 <= tx1 && outside(tx0)) ++tx0;
+                while (tx1 >= tx0 && outside(tx1)) --tx1;
+                if (isVpl && tx0 <= tx1) {
+                    // A VPL's cosine lobe is zero behind its surface: cull clusters wholly there. The row's
+                    // boxes share their y and z extents, so only the x part of the box's support varies.
+                    const ViewBox& rb = boxes[rowBase];
+                    const float yz = light.direction.y * 0.5f * (rb.min.y + rb.max.y) + absDirection.y * 0.5f * (rb.max.y - rb.min.y) +
+                                     light.direction.z * 0.5f * (rb.min.z + rb.max.z) + absDirection.z * 0.5f * (rb.max.z - rb.min.z) - planeOffset;
+                    auto behind = [&](int tx) {
+                        const ViewBox& b = boxes[rowBase + static_cast<uint32_t>(tx)];
+                        return yz + light.direction.x * 0.5f * (b.min.x + b.max.x) + absDirection.x * 0.5f * (b.max.x - b.min.x) < 0.0f;
+                    };
+                    while (tx0 <= tx1 && behind(tx0)) ++tx0;
+                    while (tx1 >= tx0 && behind(tx1)) --tx1;
+                }
+                if (tx0 > tx1) continue;
+                if (!isSpot) {
+                    visitSpan(rowBase + static_cast<uint32_t>(tx0), static_cast<uint32_t>(tx1 - tx0 + 1));
+                    continue;
+                }
+                // The cone test is not monotone along a row: runs of passing clusters.
+                int runStart = -1;
+                for (int tx = tx0; tx <= tx1 + 1; ++tx) {
+                    bool pass = false;
+                    if (tx <= tx1) {
+                        const ViewBox& b = boxes[rowBase + static_cast<uint32_t>(tx)];
                         const glm::vec3 bc = 0.5f * (b.min + b.max);
                         const float br = 0.5f * glm::length(b.max - b.min);
-                        if (!coneOverlapsSphere(light.position, light.direction, light.cosOuter, light.sinOuter,
-                                                detail::inflatedRadius(light.range, d), bc, br * 1.001f))
-                            continue;
-                    } else if (isVpl) {
-                        // A VPL's cosine lobe is zero behind its surface: cull clusters wholly there.
-                        const ViewBox& b = boxes[cluster];
-                        const glm::vec3 bc = 0.5f * (b.min + b.max);
-                        const glm::vec3 be = 0.5f * (b.max - b.min);
-                        if (glm::dot(bc - light.position, light.direction) + glm::dot(be, glm::abs(light.direction)) * 1.001f + 1e-6f * d < 0.0f)
-                            continue;
+                        pass = coneOverlapsSphere(light.position, light.direction, light.cosOuter, light.sinOuter, coneRange, bc, br * 1.001f);
                     }
-                    visit(cluster);
+                    if (pass && runStart < 0) runStart = tx;
+                    if (!pass && runStart >= 0) {
+                        visitSpan(rowBase + static_cast<uint32_t>(runStart), static_cast<uint32_t>(tx - runStart));
+                        runStart = -1;
+                    }
                 }
             }
         }
     }
 }
 
+}  // namespace lw
+
+namespace lw {
+template <class Fn>
+void forEachCluster(const ClusterGrid& grid, const ViewLight& light, Fn&& visit) {
+    forEachClusterSpan(grid, light, [&](uint32_t first, uint32_t count) {
+        for (uint32_t c = first; c < first + count; ++c) visit(c);
+    });
+}
 }  // namespace lw

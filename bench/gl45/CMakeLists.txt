@@ -3,3 +3,8 @@
 # on the GPU machine; it is not built here (no CUDA): see the nvcc line at its top.
 add_executable(gl45_primitives_bench gl45_primitives_bench.cpp)
 target_link_libraries(gl45_primitives_bench PRIVATE lightwire_gl45 lightwire_warnings)
+
+# clustered_bench: the gl45 clustered deferred path vs tiled and brute force on a scene with N random
+# lights (default scene path: scenes/atrium/atrium.gltf under the build tree, from lightwire-scenes).
+add_executable(clustered_bench clustered_bench.cpp)
+target_link_libraries(clustered_bench PRIVATE lightwire_gl45 lightwire_shared lightwire_warnings)

@@ -83,6 +83,55 @@ WireStats measureWire(const std::vector<std::vector<Light>>& ticks, const protoc
     return s;
 }
 
+// Where the bits of a changed light go, for position-delta clients: which fields its deltas carry and
+// the average bits of each part (id, mask, each field), so the per-VPL figure can be read.
+void breakdownTable(const std::vector<std::vector<Light>>& ticks, const protocol::Bounds& bounds) {
+    LightState state(protocol::QuantizationContext{bounds});
+    state.replace(ticks[0]);
+    uint64_t acked = state.version();
+    size_t deltas = 0, updates = 0;
+    double idBits = 0, maskBits = 0, posBits = 0, otherBits = 0, headerBits = 0;
+    size_t withField[8] = {};
+    for (size_t i = 1; i < ticks.size(); ++i) {
+        if (!state.replace(ticks[i])) continue;
+        const protocol::LightUpdate u = state.changesSince(acked, true);
+        acked = state.version();
+        ++updates;
+        const size_t total = protocol::measureBits(u, state.quantization());
+        headerBits += 8.0 * protocol::kFrameHeaderBytes;
+        double counted = 0;
+        uint32_t previous = 0;
+        for (size_t k = 0; k < u.deltas.size(); ++k) {
+            const auto& d = u.deltas[k];
+            const double id = k == 0 ? protocol::varintBits(d.id) : d.id == previous + 1 ? 1 : 1 + protocol::varintBits(d.id - previous - 2);
+            previous = d.id;
+            idBits += id;
+            maskBits += 8;
+            counted += id + 8;
+            for (int b = 0; b < 8; ++b)
+                if (d.mask & (1 << b)) ++withField[b];
+            const double pos = (d.mask & protocol::FieldPositionDelta) ? protocol::positionDeltaBits(d.positionDelta)
+                               : (d.mask & protocol::FieldPosition)    ? 48
+                                                                        : 0;
+            posBits += pos;
+            counted += pos;
+        }
+        deltas += u.deltas.size();
+        // The rest of the measured bits: direction, intensity, range, type, cone, and the update header.
+        otherBits += static_cast<double>(total) - counted;
+    }
+    if (!deltas) return;
+    const double n = static_cast<double>(deltas);
+    std::printf("  where the bits go (position deltas, per changed light): id %.2f, mask %.2f, position %.2f, other fields + "
+                "update header %.2f, frame header %.2f\n",
+                idBits / n, maskBits / n, posBits / n, otherBits / n, headerBits / n);
+    const char* names[8] = {"type", "position", "direction", "intensity", "range", "cone", "position delta", "removed"};
+    std::printf("  share of changed lights carrying:");
+    for (int b = 0; b < 8; ++b)
+        if (withField[b]) std::printf(" %s %.0f%%", names[b], 100.0 * static_cast<double>(withField[b]) / n);
+    std::printf("  (%zu updates)\n", updates);
+}
+
 void wireTable(const char* name, const std::vector<std::vector<Light>>& ticks, const protocol::Bounds& bounds, double hz) {
     const double seconds = static_cast<double>(ticks.size() - 1) / hz;
     std::printf("\n%s: %zu lights, %zu ticks at %.0f Hz\n", name, ticks[0].size(), ticks.size() - 1, hz);
@@ -100,6 +149,7 @@ void wireTable(const char* name, const std::vector<std::vector<Light>>& ticks, c
                     s.updates ? static_cast<double>(s.changed) / static_cast<double>(s.updates) : 0.0, perChanged,
                     static_cast<double>(s.bytes) / seconds, s.bytes ? static_cast<double>(s.naive) / static_cast<double>(s.bytes) : 0.0);
     }
+    breakdownTable(ticks, bounds);
 }
 
 void cpuTable(const std::vector<std::vector<Light>>& ticks, const protocol::Bounds& bounds, size_t clientCount, double hz) {

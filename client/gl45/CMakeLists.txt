@@ -2,11 +2,19 @@
 # makes client/gl/gl.h pick <GL/glcorearb.h> (libOpenGL exports the 4.5 entry points, no loader).
 set(LIGHTWIRE_GL45_SHADERS
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/primitives.comp
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/gbuffer.vert
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/gbuffer.frag
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/cluster_keys.comp
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/cluster_bounds.comp
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_bvh.comp
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_assign.comp
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/deferred_shade.comp
 )
 set(LIGHTWIRE_GL45_SHADERS ${LIGHTWIRE_GL45_SHADERS} CACHE INTERNAL "GLSL 4.50 compute shaders of the gl45 path")
 
 add_library(lightwire_gl45 STATIC
   gpu_primitives.cpp
+  clustered_deferred.cpp
 )
 target_compile_definitions(lightwire_gl45 PUBLIC LW_GL_DESKTOP)
 target_link_libraries(lightwire_gl45 PUBLIC lightwire_gl OpenGL::OpenGL PRIVATE lightwire_warnings)

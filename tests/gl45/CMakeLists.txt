@@ -6,3 +6,8 @@ target_link_libraries(gl45_primitives_test PRIVATE lightwire_gl45 GTest::gtest G
 gtest_discover_tests(gl45_primitives_test PROPERTIES LABELS gpu TIMEOUT 300 DISCOVERY_TIMEOUT 60)
 
 lightwire_validate_shaders(TEST_NAME gl45_shaders_validate SOURCES ${LIGHTWIRE_GL45_SHADERS})
+
+# The gl45 clustered deferred path against CPU references at CI size (128x96, a few thousand lights).
+add_executable(gl45_clustered_deferred_test clustered_deferred_test.cpp)
+target_link_libraries(gl45_clustered_deferred_test PRIVATE lightwire_gl45 lightwire_shared GTest::gtest GTest::gtest_main lightwire_warnings)
+gtest_discover_tests(gl45_clustered_deferred_test PROPERTIES LABELS gpu TIMEOUT 120 DISCOVERY_TIMEOUT 60)

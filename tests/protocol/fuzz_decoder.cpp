@@ -1,11 +1,15 @@
 // libFuzzer target for the decoder side (DESIGN.md: "a fuzz target covers the decoder"). Feeds the
 // bytes to a FrameReader in two chunks, then every decoder on every frame, and every decoder on the raw
 // bytes as a payload. Any crash, sanitizer report or huge allocation is a bug.
-// Build with clang: -fsanitize=fuzzer,address,undefined (tests/protocol/CMakeLists.txt does, under
-// clang). With g++, -DLW_FUZZ_MAIN adds a main() that replays the files named on the command line.
+// Built with clang++ -fsanitize=fuzzer,address,undefined by tests/protocol/fuzz/CMakeLists.txt and run
+// for a bounded time over the committed corpus (fuzz_corpus/) by ctest. With g++, -DLW_FUZZ_MAIN adds a
+// main() that replays the files and directories named on the command line (protocol.fuzz_corpus_replay).
+// -DLW_FUZZ_CANARY plants a crash on an input the corpus holds (the golden Ack), so the suite can check
+// that a crash fails the fuzz test instead of passing unnoticed.
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <type_traits>
 
 #include "protocol/frame.h"
 
@@ -24,6 +28,11 @@ template <class M>
 void tryDecode(std::span<const uint8_t> payload, const QuantizationContext& ctx) {
     M message;
     if (decodePayload(payload, message, ctx)) {
+#ifdef LW_FUZZ_CANARY
+        if constexpr (std::is_same_v<M, Ack>) {
+            if (message.version == 42) __builtin_trap();
+        }
+#endif
         // Whatever decodes must encode again: decoded values are always in range.
         std::vector<uint8_t> again = encodeFrame(message, ctx);
         if (again.empty()) __builtin_trap();
@@ -59,16 +68,39 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
 }
 
 #ifdef LW_FUZZ_MAIN
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <vector>
 
 int main(int argc, char** argv) {
+    std::vector<std::filesystem::path> files;
     for (int i = 1; i < argc; ++i) {
-        std::ifstream in(argv[i], std::ios::binary);
+        const std::filesystem::path path(argv[i]);
+        std::error_code error;
+        if (std::filesystem::is_directory(path, error)) {
+            for (const auto& entry : std::filesystem::directory_iterator(path))
+                if (entry.is_regular_file()) files.push_back(entry.path());
+        } else if (std::filesystem::is_regular_file(path, error)) {
+            files.push_back(path);
+        } else {
+            std::fprintf(stderr, "fuzz replay: %s is neither a file nor a directory\n", argv[i]);
+            return 2;
+        }
+    }
+    if (files.empty()) {
+        std::fprintf(stderr, "fuzz replay: no inputs (name corpus files or directories)\n");
+        return 2;
+    }
+    std::sort(files.begin(), files.end());
+    for (const auto& file : files) {
+        std::ifstream in(file, std::ios::binary);
         const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
         LLVMFuzzerTestOneInput(bytes.data(), bytes.size());
     }
+    std::printf("fuzz replay: %zu inputs decoded without a crash\n", files.size());
     return 0;
 }
 #endif

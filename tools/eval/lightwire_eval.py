@@ -18,7 +18,9 @@ Two references, so that each error figure isolates what it measures:
 
 Error metric: relative MSE, mean over pixels and channels of (x - r)^2 / (r^2 + eps), with eps =
 (0.1 * mean(r))^2 so the figure does not depend on a scene's absolute brightness. Also the relative
-bias of the image mean (energy the range cut and the clamp remove or add). Mean FLIP is not computed.
+bias of the image mean (energy the range cut and the clamp remove or add). Mean HDR-FLIP (Andersson et
+al. 2021) against the client-model reference where the flip-evaluator Python package is importable
+(`pip install flip-evaluator`; Debian does not package it); the column is empty otherwise.
 """
 import argparse
 import csv
@@ -33,12 +35,24 @@ from pathlib import Path
 
 import numpy as np
 
+try:
+    import flip_evaluator
+except ImportError:
+    flip_evaluator = None
+
 FULL_VPLS = [64, 256, 1024, 4096, 16384]
 FULL_THRESHOLDS = [0.005, 0.05, 0.5]      # swept at THRESHOLD_VPLS; the default 0.05 everywhere
 THRESHOLD_VPLS = [1024, 4096]
 FULL_CLAMPS = [0.0, 0.001, 0.003, 0.01, 0.03, 0.1]  # fractions of the scene diagonal
 CLIENT_CLAMP = 0.01                       # client/gl/forward_renderer.cpp
 CLAMP_VPLS = [1024, 4096, 16384]
+# --quick keeps the whole 64 ... 16384 VPL span (issue 3) but small images, few reference samples
+# and one point per other setting.
+QUICK_VPLS = [64, 256, 1024, 4096, 16384]
+QUICK_THRESHOLDS = [0.005, 0.05, 0.5]
+QUICK_THRESHOLD_VPLS = [4096]
+QUICK_CLAMPS = [0.0, 0.001, 0.01, 0.1]
+QUICK_CLAMP_VPLS = [1024, 16384]
 
 
 def read_pfm(path):
@@ -65,6 +79,16 @@ def geometry_mask(client, twin):
     about instant radiosity. Found by comparing the client with its CPU twin on identical VPLs."""
     d = np.abs(client - twin) / (np.maximum(client, twin) + 0.05 * max(twin.mean(), 1e-12))
     return d.max(axis=2) < 0.25
+
+
+def mean_flip(img, ref, mask=None):
+    """Mean HDR-FLIP over the pixels of `mask`, or None without the flip-evaluator package."""
+    if flip_evaluator is None:
+        return None
+    clean = lambda x: np.ascontiguousarray(np.nan_to_num(x, nan=0.0, posinf=0.0, neginf=0.0).clip(0.0), dtype=np.float32)
+    err, _, _ = flip_evaluator.evaluate(clean(ref), clean(img), "HDR", inputsRGB=False, applyMagma=False, computeMeanError=False)
+    err = np.asarray(err).reshape(ref.shape[:2])
+    return float(err[mask].mean() if mask is not None else err.mean())
 
 
 def rel_bias(img, ref):
@@ -166,6 +190,19 @@ class Runner:
         return imgs, int(m.group(1)), int(m.group(2)), float(m.group(3)), float(g.group(1))
 
 
+def fmt_flip(row):
+    return "" if row["flip_client_model"] is None else f", FLIP {row['flip_client_model']:.4f}"
+
+
+def number_list(kind):
+    def parse(text):
+        try:
+            return [kind(v) for v in text.split(",") if v]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a comma-separated list of numbers, got {text!r}")
+    return parse
+
+
 def pareto(rows):
     """Rows not beaten by a cheaper row with lower error (cost = server solve + client frame)."""
     best, front = float("inf"), []
@@ -225,21 +262,29 @@ def main():
     ap.add_argument("--build", default=str(Path(__file__).resolve().parent), help="build folder with the binaries and scenes/")
     ap.add_argument("--out", help="output folder (default: <build>/eval)")
     ap.add_argument("--scenes", default="cornell,atrium")
-    ap.add_argument("--quick", action="store_true", help="small images, few settings: CI-sized (about a minute)")
+    ap.add_argument("--quick", action="store_true", help="small images and reference sample counts, every VPL budget, one point per other setting (minutes)")
     ap.add_argument("--width", type=int)
     ap.add_argument("--height", type=int)
     ap.add_argument("--ref-spp", type=int, help="reference samples per pixel (two halves of different seeds)")
     ap.add_argument("--bounces", type=int, default=1, help="VPL bounces (the client-model reference uses bounces + 1)")
+    ap.add_argument("--vpls", type=number_list(int), help="VPL budgets swept at range threshold 0.05 (default 64,256,1024,4096,16384)")
+    ap.add_argument("--thresholds", type=number_list(float), help="VPL range thresholds swept at --threshold-vpls")
+    ap.add_argument("--threshold-vpls", type=number_list(int), help="VPL budgets of the range threshold sweep")
+    ap.add_argument("--clamps", type=number_list(float), help="VPL 1/d^2 clamp distances (fractions of the diagonal) for the CPU twin")
+    ap.add_argument("--clamp-vpls", type=number_list(int), help="VPL budgets of the clamp sweep")
     args = ap.parse_args()
     args.width = args.width or (128 if args.quick else 256)
     args.height = args.height or (96 if args.quick else 192)
     # The Cornell box is lit by a narrow spot, so its indirect light is found by few gather paths
     # and needs more samples than the atrium for the same noise.
-    default_spp = {"cornell": 256 if args.quick else 4096, "atrium": 128 if args.quick else 1024}
-    vpl_list = [64, 1024] if args.quick else FULL_VPLS
-    thresholds = [0.05] if args.quick else FULL_THRESHOLDS
-    clamps = [0.0, 0.001, 0.01, 0.1] if args.quick else FULL_CLAMPS
-    clamp_vpls = [1024] if args.quick else CLAMP_VPLS
+    default_spp = {"cornell": 1024 if args.quick else 4096, "atrium": 512 if args.quick else 1024}
+    vpl_list = args.vpls or (QUICK_VPLS if args.quick else FULL_VPLS)
+    thresholds = args.thresholds or (QUICK_THRESHOLDS if args.quick else FULL_THRESHOLDS)
+    threshold_vpls = args.threshold_vpls or (QUICK_THRESHOLD_VPLS if args.quick else THRESHOLD_VPLS)
+    clamps = args.clamps or (QUICK_CLAMPS if args.quick else FULL_CLAMPS)
+    clamp_vpls = args.clamp_vpls or (QUICK_CLAMP_VPLS if args.quick else CLAMP_VPLS)
+    if flip_evaluator is None:
+        print("lightwire-eval: no flip_evaluator module: mean FLIP left out (pip install flip-evaluator)", file=sys.stderr)
     scenes = [s for s in args.scenes.split(",") if s]
     run = Runner(args)
     run.default_spp = default_spp
@@ -253,29 +298,29 @@ def main():
         mask = geometry_mask(probe, twin[0])
         print(f"  geometry mismatch rasteriser vs ray caster: {int((~mask).sum())} of {mask.size} pixels, left out of relMSE", flush=True)
         settings = [(v, 0.05) for v in vpl_list]
-        if not args.quick:
-            settings += [(v, t) for v in THRESHOLD_VPLS for t in thresholds if t != 0.05]
+        settings += [(v, t) for v in threshold_vpls for t in thresholds if t != 0.05]
         for vpls, thr in settings:
             img, count, rays, solve_ms, frame_ms = run.client_run(scene, vpls, thr, args.bounces)
             row = dict(scene=scene, renderer="client", vpl_budget=vpls, vpls=count, bounces=args.bounces, range_threshold=thr,
                        vpl_clamp=CLIENT_CLAMP, solve_ms=solve_ms, rays=rays, frame_ms=frame_ms, cost_ms=solve_ms + frame_ms,
                        relmse_client_model=rel_mse(img, ref_client, mask), relmse_full=rel_mse(img, ref_full, mask),
-                       relmse_unmasked=rel_mse(img, ref_client),
+                       relmse_unmasked=rel_mse(img, ref_client), flip_client_model=mean_flip(img, ref_client, mask),
                        rel_bias_client_model=rel_bias(img, ref_client), reference_noise=noise_client)
             rows.append(row)
             print(f"  client  {vpls:6d} VPL budget ({count:6d} VPLs), range thr {thr:<6g}: solve {solve_ms:8.2f} ms, frame {frame_ms:9.1f} ms, "
-                  f"relMSE {row['relmse_client_model']:.4g} (vs full {row['relmse_full']:.4g}), bias {row['rel_bias_client_model']:+.3%}", flush=True)
+                  f"relMSE {row['relmse_client_model']:.4g} (vs full {row['relmse_full']:.4g}), bias {row['rel_bias_client_model']:+.3%}"
+                  f"{fmt_flip(row)}", flush=True)
         for vpls in clamp_vpls:
             imgs, count, rays, solve_ms, gather_ms = run.gather_run(scene, vpls, 0.05, args.bounces, clamps)
             for c, img in zip(clamps, imgs):
                 row = dict(scene=scene, renderer="cpu-gather", vpl_budget=vpls, vpls=count, bounces=args.bounces, range_threshold=0.05,
                            vpl_clamp=c, solve_ms=solve_ms, rays=rays, frame_ms=gather_ms, cost_ms=solve_ms + gather_ms,
                            relmse_client_model=rel_mse(img, ref_client, mask), relmse_full=rel_mse(img, ref_full, mask),
-                           relmse_unmasked=rel_mse(img, ref_client),
+                           relmse_unmasked=rel_mse(img, ref_client), flip_client_model=mean_flip(img, ref_client, mask),
                            rel_bias_client_model=rel_bias(img, ref_client), reference_noise=noise_client)
                 rows.append(row)
                 print(f"  gather  {vpls:6d} VPL budget ({count:6d} VPLs), clamp {c:<6g}: relMSE {row['relmse_client_model']:.4g}, "
-                      f"bias {row['rel_bias_client_model']:+.3%}", flush=True)
+                      f"bias {row['rel_bias_client_model']:+.3%}{fmt_flip(row)}", flush=True)
             # The CPU twin must agree with the real client at the client's clamp, or the sweep means nothing.
             twin = [r for r in rows if r["scene"] == scene and r["renderer"] == "client" and r["vpl_budget"] == vpls and r["range_threshold"] == 0.05]
             if twin and CLIENT_CLAMP in clamps:
