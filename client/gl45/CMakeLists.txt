@@ -9,6 +9,7 @@ set(LIGHTWIRE_GL45_SHADERS
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_bvh.comp
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_assign.comp
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/deferred_shade.comp
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/clustered_forward.frag
 )
 set(LIGHTWIRE_GL45_SHADERS ${LIGHTWIRE_GL45_SHADERS} CACHE INTERNAL "GLSL 4.50 compute shaders of the gl45 path")
 

@@ -11,3 +11,8 @@ lightwire_validate_shaders(TEST_NAME gl45_shaders_validate SOURCES ${LIGHTWIRE_G
 add_executable(gl45_clustered_deferred_test clustered_deferred_test.cpp)
 target_link_libraries(gl45_clustered_deferred_test PRIVATE lightwire_gl45 lightwire_shared GTest::gtest GTest::gtest_main lightwire_warnings)
 gtest_discover_tests(gl45_clustered_deferred_test PROPERTIES LABELS gpu TIMEOUT 120 DISCOVERY_TIMEOUT 60)
+
+# The gl45 path against the ES 3.0 client's renderers on the same scene (two contexts in one process).
+add_executable(gl45_es3_agreement_test es3_agreement_test.cpp)
+target_link_libraries(gl45_es3_agreement_test PRIVATE lightwire_gl45 lightwire_es3 GTest::gtest GTest::gtest_main lightwire_warnings)
+gtest_discover_tests(gl45_es3_agreement_test PROPERTIES LABELS gpu TIMEOUT 120 DISCOVERY_TIMEOUT 60)
