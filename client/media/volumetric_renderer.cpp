@@ -46,12 +46,17 @@ glm::dvec2 concentricDisk(glm::dvec2 s) {
 // Index buffer of the light volume for an N x N grid plus the apex (vertex N*N), every triangle wound
 // so that its normal points out of the lit volume. The winding is decided per triangle on the
 // undisplaced unit directions (cap: away from the light; fan: away from the axis), so it does not
-// depend on the disk map's handedness; displacement cannot flip it, because every triangle stays a
+// depend on the disk map's handedness, only on the world frame the directions are expressed in (which
+// must be the one light_volume.vert uses); displacement cannot flip it, because every triangle stays a
 // radial graph over its directions (the surface is star-shaped around the light).
 std::vector<uint32_t> lightVolumeIndices(int n) {
     auto dirOf = [n](int i, int j) {
         const glm::dvec2 d = concentricDisk(glm::dvec2(i, j) / double(n - 1) * 2.0 - 1.0);
-        return glm::normalize(glm::dvec3(d.x, d.y, 1.0));  // axis +z, tan(outer) = 1: only orientation matters
+        // light_volume.vert maps (x, y) to axis + x u + y v, and renderShadowMaps builds u, v with
+        // u x v = -axis; in the right-handed frame (u, v, u x v) that direction is (x, y, -1). A +1 here
+        // would mirror the frame and wind every face inward, negating the whole image (tan(outer) = 1:
+        // only orientation matters).
+        return glm::normalize(glm::dvec3(d.x, d.y, -1.0));
     };
     std::vector<glm::dvec3> dirs(size_t(n) * n);
     for (int j = 0; j < n; ++j)
@@ -141,6 +146,11 @@ std::unique_ptr<VolumetricRenderer> VolumetricRenderer::create(const Scene& scen
         error = fmt::format("volumetric shadow-map size {} must lie in 2..4096", n);
         return nullptr;
     }
+    const int gridSize = settings.lightVolumeGridSize > 0 ? settings.lightVolumeGridSize : n;
+    if (gridSize < 2 || gridSize > 4096) {
+        error = fmt::format("light-volume grid size {} must lie in 2..4096", gridSize);
+        return nullptr;
+    }
     if (!scene.medium->isotropic())
         log::warn("{}: medium phase g = {} is rendered isotropic: the closed-form airlight (Sun et al. 2005, "
                   "Paper II) assumes isotropic scattering",
@@ -190,7 +200,8 @@ std::unique_ptr<VolumetricRenderer> VolumetricRenderer::create(const Scene& scen
 
     // The light volume's grid is the same for every light of this shadow-map size: one index buffer;
     // the vertices come from gl_VertexID and the shadow map (light_volume.vert).
-    const std::vector<uint32_t> grid = lightVolumeIndices(n);
+    const std::vector<uint32_t> grid = lightVolumeIndices(gridSize);
+    r->gridSize_ = gridSize;
     glNamedBufferStorage(names[2], GLsizeiptr(grid.size() * 4), grid.data(), 0);
     r->indexCount_ = GLsizei(grid.size());
     glVertexArrayElementBuffer(vaos[1], names[2]);
@@ -323,7 +334,7 @@ void VolumetricRenderer::renderLightVolumes(const Camera& camera, GLuint targetF
     const glm::mat4 clip = camera.clipFromView(float(width) / float(height)) * camera.viewFromWorld();
     glProgramUniformMatrix4fv(p, loc(p, "uClipFromWorld"), 1, GL_FALSE, glm::value_ptr(clip));
     glProgramUniform3fv(p, loc(p, "uEye"), 1, glm::value_ptr(camera.position));
-    glProgramUniform1i(p, loc(p, "uGridSize"), settings_.shadowMapSize);
+    glProgramUniform1i(p, loc(p, "uGridSize"), gridSize_);
     glProgramUniform1i(p, loc(p, "uSceneDistance"), 0);
     glProgramUniform1i(p, loc(p, "uShadowDistance"), 1);
     glBindTextureUnit(0, sceneDistance_.handle());

@@ -11,7 +11,7 @@
 //
 // The scene decides (DESIGN.md): without a medium create() returns null and allocates nothing; with
 // one, only lights marked castsVolumetricShadows get shadow maps and light volumes, the rest cost
-// nothing here (their unshadowed airlight is not drawn yet: see the report in client/media/README.md).
+// nothing here (their unshadowed airlight is not drawn yet).
 //
 // The output is the airlight L_a only. A frame composes L = L_d * exp(-beta t_surface) + L_a; the
 // surface renderer owns L_d and its attenuation.
@@ -33,10 +33,22 @@ struct VolumetricSettings {
     // Shadow-map resolution; the light volume's grid has one vertex per texel along each side (Paper II:
     // exact with respect to the shadow map). 4096 at most: the grid's index buffer for 4096^2 is 400 MB.
     int shadowMapSize = 1024;
+    // Vertices along each side of the light volume's grid; 0 = shadowMapSize (one per texel, Paper II).
+    // The grid samples the shadow map at its own (concentric-disk) points and interpolates between
+    // them, so at one vertex per texel it resolves shadow edges more coarsely than per-texel lookups
+    // (lightwire-media-eval --grid); a finer grid is the tessellation knob.
+    int lightVolumeGridSize = 0;
     int rayMarchSteps = 64;
     // Relative slack on shadow-map distances, so that the lit volume's boundary and the ray-march test
     // sit just behind lit surfaces instead of fighting them (the scene-distance clamp removes the rest).
-    float shadowBias = 0.01f;
+    // Small, because the slack also lights a sheet of medium behind every occluder, which a grazing view
+    // ray sums up: in the fog hall (light ~6 m from the window) 0.01 made that sheet the largest error
+    // of both methods against the ray-traced reference. lightwire-media-eval --shadow-bias, fog,
+    // 160 x 120, shadow map 1024, rel. L1 of the light volume / 256-step march: 0.01 -> 0.036 / 0.031
+    // (shadow map 512), 0.002 -> 0.0125 / 0.0131, 0.0005 -> 0.0099 / 0.0098, 0 -> 0.0096 / 0.0095.
+    // Not 0: the light volume and the scene-distance pass rasterise the same surface apart, and a
+    // little slack keeps lit medium just in front of a lit surface from flickering into shadow.
+    float shadowBias = 0.0005f;
 };
 
 class VolumetricRenderer {
@@ -64,10 +76,11 @@ public:
 
     size_t volumetricLightCount() const { return volumes_.size(); }
     int shadowMapSize() const { return settings_.shadowMapSize; }
+    int lightVolumeGridSize() const { return gridSize_; }
     // Bytes of GPU memory this renderer holds (textures, buffers); 0 is never reached: create() returns
     // null instead.
     size_t gpuBytes() const;
-    // Triangles drawn per light volume: 2 (N-1)^2 grid + 4 (N-1) fan.
+    // Triangles drawn per light volume: 2 (N-1)^2 grid + 4 (N-1) fan, N = lightVolumeGridSize().
     size_t lightVolumeTriangles() const { return indexCount_ / 3; }
 
 private:
@@ -93,6 +106,7 @@ private:
     gl::Buffer sceneVertices_, sceneIndices_, gridIndices_;
     GLsizei sceneIndexCount_ = 0;
     GLsizei indexCount_ = 0;
+    int gridSize_ = 0;
     size_t sceneBytes_ = 0;
 
     // Camera scene distance (R32F) + depth, resized on demand.

@@ -5,7 +5,12 @@ target_link_libraries(media_test PRIVATE lightwire_shared GTest::gtest_main ligh
 gtest_discover_tests(media_test)
 
 add_executable(media_gpu_test volumetric_gpu_test.cpp)
-target_link_libraries(media_gpu_test PRIVATE lightwire_media GTest::gtest GTest::gtest_main lightwire_warnings)
+target_link_libraries(media_gpu_test PRIVATE lightwire_media lightwire_media_reference GTest::gtest GTest::gtest_main lightwire_warnings)
 target_compile_definitions(media_gpu_test PRIVATE LW_SCENES_DIR="${CMAKE_BINARY_DIR}/scenes")
 add_dependencies(media_gpu_test lightwire-scenes)
 gtest_discover_tests(media_gpu_test PROPERTIES LABELS gpu TIMEOUT 600 DISCOVERY_TIMEOUT 60)
+
+# The converged single-scattering reference with ray-traced volumetric shadows (lightwire-media-eval).
+add_executable(media_reference_test single_scattering_reference_test.cpp)
+target_link_libraries(media_reference_test PRIVATE lightwire_media_reference GTest::gtest_main lightwire_warnings)
+gtest_discover_tests(media_reference_test)

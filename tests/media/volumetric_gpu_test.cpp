@@ -15,6 +15,8 @@
 #include "client/gl/egl_context.h"
 #include "client/gl/render_target.h"
 #include "client/media/volumetric_renderer.h"
+#include "server/embree_scene.h"
+#include "server/reference/media_single_scattering.h"
 #include "shared/image.h"
 #include "shared/medium.h"
 #include "shared/scene.h"
@@ -155,6 +157,15 @@ TEST_F(VolumetricGpu, SceneDecidesWhatIsAllocated) {
     EXPECT_EQ(r->volumetricLightCount(), 1u);  // the sun; the lamp is not marked
     EXPECT_EQ(r->lightVolumeTriangles(), size_t(2 * 63 * 63 + 4 * 63));
 
+    settings.lightVolumeGridSize = 32;  // the grid apart from the shadow map
+    r = VolumetricRenderer::create(fogScene(), settings, error);
+    ASSERT_NE(r, nullptr) << error;
+    EXPECT_EQ(r->lightVolumeTriangles(), size_t(2 * 31 * 31 + 4 * 31));
+    settings.lightVolumeGridSize = 1;
+    EXPECT_EQ(VolumetricRenderer::create(fogScene(), settings, error), nullptr);
+    EXPECT_FALSE(error.empty());
+    settings.lightVolumeGridSize = 0;
+
     settings.shadowMapSize = 1;
     EXPECT_EQ(VolumetricRenderer::create(fogScene(), settings, error), nullptr);
     EXPECT_FALSE(error.empty());
@@ -247,6 +258,42 @@ TEST_F(VolumetricGpu, FogLightVolumeMatchesHighStepRayMarch) {
     const Image open = analyticImage(fog, fog.camera);
     dump(open, "fog_unshadowed_analytic");
     EXPECT_LT(sum(lv), 0.9 * sum(open));
+}
+
+TEST_F(VolumetricGpu, FogLightVolumeMatchesRayTracedReference) {
+    // Against exact visibility (server/reference/media_single_scattering: ray-traced volumetric shadows,
+    // closed-form airlight between shadow boundaries) instead of another shadow-map method, so the
+    // shadow map's own discretisation counts too.
+    const Scene& fog = fogScene();
+    VolumetricSettings settings;
+    settings.shadowMapSize = 256;
+    std::string error;
+    auto r = VolumetricRenderer::create(fog, settings, error);
+    ASSERT_NE(r, nullptr) << error;
+    const Image lv = render(*r, fog, fog.camera, VolumetricMethod::LightVolume, 0, "fog_lightvolume_vs_reference");
+    const EmbreeScene embree(fog);
+    reference::SingleScatteringSettings rs;
+    rs.width = kWidth;
+    rs.height = kHeight;
+    rs.strata = 256;
+    const Image ref = reference::renderSingleScattering(fog, embree, fog.lightsAt(0.0), fog.camera, rs);
+    dump(ref, "fog_reference");
+    ASSERT_GT(sum(ref), 1.0);
+    const double errLv = relativeL1(lv, ref), errOpen = relativeL1(analyticImage(fog, fog.camera), ref);
+    std::printf("fog 128x96, shadow map 256: light volume vs ray-traced reference %.4f, unshadowed %.4f\n", errLv, errOpen);
+    // Measured 0.029 (lightwire-media-eval, same settings): about one shadow-map cell of slack at every
+    // shadow edge of the pillars, the mullion and the window.
+    EXPECT_LT(errLv, 0.04);
+    EXPECT_GT(errOpen, 0.1);  // the reference's shadows are there
+
+    // The grid, not the shadow map, limits the light volume at one vertex per texel: twice the
+    // vertices on the same map resolve the shadow edges finer.
+    settings.lightVolumeGridSize = 512;
+    auto fine = VolumetricRenderer::create(fog, settings, error);
+    ASSERT_NE(fine, nullptr) << error;
+    const double errFine = relativeL1(render(*fine, fog, fog.camera, VolumetricMethod::LightVolume, 0, "fog_lightvolume_grid512"), ref);
+    std::printf("fog 128x96, shadow map 256, grid 512: light volume vs ray-traced reference %.4f\n", errFine);
+    EXPECT_LT(errFine, 0.75 * errLv);
 }
 
 }  // namespace

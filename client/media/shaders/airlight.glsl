@@ -83,7 +83,13 @@ vec3 airlightFromEye(vec3 eye, vec3 dir, float t1) {
     float b = min(t1, tc + halfChord);
     if (!(b > a)) return vec3(0.0);
     float h = max(hTrue, kAirlightMinDistance);
-    if (uGreyBeta) return uLightCoefficient * airlightIntegral(uBeta.x, tc, h, a, b);
-    return uLightCoefficient * vec3(airlightIntegral(uBeta.x, tc, h, a, b), airlightIntegral(uBeta.y, tc, h, a, b),
-                                    airlightIntegral(uBeta.z, tc, h, a, b));
+    // One call site in a loop whose trip count is a uniform, not three inlined calls: each inlined copy
+    // of airlightIntegral brings four loops (two series, two continued fractions), and LLVM's loop
+    // passes in llvmpipe grow superlinearly with their number in one function (three copies behind a
+    // discard took minutes to compile). A grey medium runs the loop once.
+    vec3 result = vec3(0.0);
+    int channels = uGreyBeta ? 1 : 3;
+    for (int c = 0; c < channels; ++c) result[c] = airlightIntegral(uBeta[c], tc, h, a, b);
+    if (uGreyBeta) result = vec3(result.x);
+    return uLightCoefficient * result;
 }

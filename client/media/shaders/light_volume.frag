@@ -10,8 +10,13 @@ layout(location = 0) out vec4 oColor;
 void main() {
     vec3 v = vWorld - uEye;
     float t = length(v);
-    if (!(t > 1e-6)) discard;  // the boundary passes through the eye: A(eye, eye) = 0 anyway
-    float tScene = texelFetch(uSceneDistance, ivec2(gl_FragCoord.xy), 0).r;
-    vec3 a = airlightFromEye(uEye, v / t, min(t, tScene));
-    oColor = vec4(gl_FrontFacing ? -a : a, 0.0);
+    oColor = vec4(0.0);
+    // The boundary passes through the eye: A(eye, eye) = 0, so the fragment adds nothing. A branch, not
+    // discard: a discard ahead of airlight.glsl's loops made llvmpipe's LLVM loop passes blow up
+    // (minutes per compile), and adding zero is the same result under additive blending.
+    if (t > 1e-6) {
+        float tScene = texelFetch(uSceneDistance, ivec2(gl_FragCoord.xy), 0).r;
+        vec3 a = airlightFromEye(uEye, v / t, min(t, tScene));
+        oColor = vec4(gl_FrontFacing ? -a : a, 0.0);
+    }
 }

@@ -1,0 +1,308 @@
+// lightwire-media-eval: error against run time of the volumetric single-scattering passes (issue 7;
+// thesis §3.1, Paper II): polygonal light volumes against shadow-map ray marching at 16 ... 256 steps,
+// both against a converged reference with exact, ray-traced volumetric shadows
+// (server/reference/media_single_scattering.h). Writes media_eval.csv, one row per method, and the
+// images (PFM + PNG); plot_media_eval.py turns the CSV into the plot and the README table.
+//
+// Run time is the method's own pass (LightVolume or RayMarch), median over --frames frames, each
+// bracketed by glFinish; the scene-distance and shadow-map passes both methods share are a separate
+// column. With GL timer queries that report plausible values (a real GPU) the GPU time is used, on
+// llvmpipe the wall time (client/gl/timer.cpp explains why its timer results cannot be trusted).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "client/gl/egl_context.h"
+#include "client/gl/render_target.h"
+#include "client/media/volumetric_renderer.h"
+#include "server/embree_scene.h"
+#include "server/reference/media_path_tracer.h"
+#include "server/reference/media_single_scattering.h"
+#include "shared/image.h"
+#include "shared/medium.h"
+#include "shared/scene.h"
+
+namespace {
+
+using namespace lw;
+
+double relativeL1(const Image& a, const Image& ref) {
+    double num = 0.0, den = 0.0;
+    for (size_t i = 0; i < a.pixels.size(); ++i) {
+        for (int c = 0; c < 3; ++c) {
+            num += std::abs(double(a.pixels[i][c]) - ref.pixels[i][c]);
+            den += ref.pixels[i][c];
+        }
+    }
+    return den > 0.0 ? num / den : num;
+}
+
+// Root mean square error over the mean of the reference: independent of the scene's brightness.
+double relativeRmse(const Image& a, const Image& ref) {
+    double se = 0.0, mean = 0.0;
+    const double n = double(a.pixels.size()) * 3.0;
+    for (size_t i = 0; i < a.pixels.size(); ++i) {
+        for (int c = 0; c < 3; ++c) {
+            const double d = double(a.pixels[i][c]) - ref.pixels[i][c];
+            se += d * d;
+            mean += ref.pixels[i][c];
+        }
+    }
+    mean /= n;
+    return mean > 0.0 ? std::sqrt(se / n) / mean : std::sqrt(se / n);
+}
+
+double nowMs() {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+double median(std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+struct Timing {
+    double wallMs = 0.0, gpuMs = -1.0;  // gpuMs < 0: no plausible timer-query result
+    double firstMs = -1.0;              // the first call, shader compilation included
+};
+
+// Median over `frames` of `pass`, each bracketed by glFinish (and a GL_TIME_ELAPSED query).
+template <class F>
+Timing timePass(int frames, bool trustTimerQueries, F&& pass) {
+    GLuint query = 0;
+    glGenQueries(1, &query);
+    std::vector<double> wall, gpu;
+    for (int i = 0; i < frames; ++i) {
+        glFinish();
+        const double t0 = nowMs();
+        glBeginQuery(GL_TIME_ELAPSED, query);
+        pass();
+        glEndQuery(GL_TIME_ELAPSED);
+        glFinish();
+        const double ms = nowMs() - t0;
+        GLuint64 ns = 0;
+        glGetQueryObjectui64v(query, GL_QUERY_RESULT, &ns);
+        wall.push_back(ms);
+        gpu.push_back(double(ns) * 1e-6);
+    }
+    glDeleteQueries(1, &query);
+    Timing t;
+    t.wallMs = median(wall);
+    const double g = median(gpu);
+    // A GPU time longer than the wall time around it is impossible (llvmpipe reports those).
+    if (trustTimerQueries && g > 0.0 && g <= t.wallMs * 1.05) t.gpuMs = g;
+    return t;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{"lightwire-media-eval: error against run time of volumetric light volumes vs ray marching (issue 7)"};
+    std::string scenePath, outDir = "media_eval";
+    int width = 160, height = 120, shadowMap = 1024, strata = 1024, frames = 5;
+    std::vector<int> steps{16, 32, 64, 128, 256};
+    app.add_option("--scene", scenePath, "scene .gltf with a medium sidecar (e.g. <build>/scenes/fog/fog.gltf)")->required();
+    app.add_option("--out", outDir, "output folder (CSV, images, cached reference)");
+    app.add_option("--width", width, "image width")->check(CLI::Range(8, 4096));
+    app.add_option("--height", height, "image height")->check(CLI::Range(8, 4096));
+    app.add_option("--shadow-map", shadowMap, "shadow-map size (light-volume grid N = size)")->check(CLI::Range(2, 4096));
+    app.add_option("--strata", strata, "reference: equiangular strata per lit interval and view ray")->check(CLI::Range(4, 1 << 20));
+    app.add_option("--frames", frames, "timed frames per method (median)")->check(CLI::Range(1, 1000));
+    app.add_option("--steps", steps, "ray-marching step counts");
+    float shadowBias = media::VolumetricSettings{}.shadowBias;
+    app.add_option("--shadow-bias", shadowBias, "relative shadow-map distance slack (VolumetricSettings::shadowBias)")
+        ->check(CLI::Range(0.0f, 1.0f));
+    int convergedSteps = 4096;
+    app.add_option("--converged-steps", convergedSteps,
+                   "ray-marching steps of the shadow-map-converged image (the second error column)")
+        ->check(CLI::Range(1, 1 << 20));
+    int gridSize = 0;
+    app.add_option("--grid", gridSize, "light-volume grid vertices per side (0: one per shadow-map texel)")->check(CLI::Range(0, 4096));
+    std::vector<float> addMedium;
+    app.add_option("--add-medium", addMedium,
+                   "give the scene a grey medium SIGMA_A SIGMA_S [1/m] (replacing its own) and mark every spot light as "
+                   "casting volumetric shadows: for scenes without a medium sidecar, such as cornell")
+        ->expected(2);
+    uint32_t multipleSpp = 0;
+    app.add_option("--multiple-spp", multipleSpp,
+                   "also render the multiple-scattering reference (volumetric path tracer) at this many samples per "
+                   "pixel and report how much light single scattering leaves out (0: skip)");
+    CLI11_PARSE(app, argc, argv);
+
+    Scene scene = loadScene(scenePath);
+    if (addMedium.size() == 2) {
+        scene.medium = Medium{glm::vec3(addMedium[0]), glm::vec3(addMedium[1]), 0.0f};
+        if (const std::string e = validateMedium(*scene.medium); !e.empty()) {
+            std::fprintf(stderr, "--add-medium: %s\n", e.c_str());
+            return 1;
+        }
+        for (SceneLight& l : scene.lights)
+            if (l.light.type == LightType::Spot) l.castsVolumetricShadows = true;
+    }
+    if (!scene.medium) {
+        std::fprintf(stderr, "%s has no medium: nothing to evaluate\n", scenePath.c_str());
+        return 1;
+    }
+    std::filesystem::create_directories(outDir);
+    const std::vector<Light> lights = scene.lightsAt(0.0);
+    std::string error;
+
+    // Reference, cached: it does not depend on anything the GPU side sweeps.
+    const std::filesystem::path refPath =
+        std::filesystem::path(outDir) / fmt::format("reference_{}_{}x{}_s{}.pfm", scene.name, width, height, strata);
+    const std::filesystem::path coarsePath =
+        std::filesystem::path(outDir) / fmt::format("reference_{}_{}x{}_s{}.pfm", scene.name, width, height, strata / 4);
+    Image ref, coarse;
+    double refSeconds = 0.0;
+    if (!readPfm(refPath, ref, error) || !readPfm(coarsePath, coarse, error)) {
+        const EmbreeScene embree(scene);
+        reference::SingleScatteringSettings rs;
+        rs.width = width;
+        rs.height = height;
+        const double t0 = nowMs();
+        rs.strata = strata;
+        ref = reference::renderSingleScattering(scene, embree, lights, scene.camera, rs);
+        refSeconds = (nowMs() - t0) * 1e-3;
+        // A second, independent estimate at a quarter of the strata (another seed): how far the
+        // reference itself is from converged (its error falls about as 1/strata).
+        rs.strata = std::max(4, strata / 4);
+        rs.seed = 2;
+        coarse = reference::renderSingleScattering(scene, embree, lights, scene.camera, rs);
+        if (!writePfm(refPath, ref, error) || !writePfm(coarsePath, coarse, error)) {
+            std::fprintf(stderr, "%s\n", error.c_str());
+            return 1;
+        }
+        std::fprintf(stderr, "reference %dx%d, %d strata: %.1f s\n", width, height, strata, refSeconds);
+    }
+    writePng(std::filesystem::path(outDir) / "reference.png", ref, 4.0f, error);
+
+    // Multiple scattering (Paper III's target): what the single-scattering passes leave out, as a
+    // share of all in-scattered light, and their error against it.
+    if (multipleSpp > 0) {
+        const EmbreeScene embree(scene);
+        double single = 0.0;
+        for (const glm::vec3& p : ref.pixels) single += double(p.x) + p.y + p.z;
+        for (const bool surfaces : {false, true}) {
+            const char* what = surfaces ? "medium+surfaces" : "medium";
+            const std::filesystem::path msPath = std::filesystem::path(outDir) / fmt::format(
+                "reference_multiple_{}_{}_{}x{}_spp{}.pfm", what, scene.name, width, height, multipleSpp);
+            Image multiple;
+            if (!readPfm(msPath, multiple, error)) {
+                reference::MediaPathSettings ms;
+                ms.width = width;
+                ms.height = height;
+                ms.samplesPerPixel = multipleSpp;
+                ms.surfaceBounces = surfaces;
+                const double t0 = nowMs();
+                multiple = reference::renderMediaPaths(scene, embree, lights, scene.camera, ms);
+                std::fprintf(stderr, "multiple-scattering reference (%s) %dx%d, %u spp: %.1f s\n", what, width, height, multipleSpp,
+                             (nowMs() - t0) * 1e-3);
+                if (!writePfm(msPath, multiple, error)) {
+                    std::fprintf(stderr, "%s\n", error.c_str());
+                    return 1;
+                }
+            }
+            writePng(std::filesystem::path(outDir) / fmt::format("reference_multiple_{}.png", what), multiple, 4.0f, error);
+            double all = 0.0;
+            for (const glm::vec3& p : multiple.pixels) all += double(p.x) + p.y + p.z;
+            std::printf("multiple scattering, %s bounces, %u spp: in-scattered light %.4g (single scattering %.4g): single "
+                        "scattering leaves out %.1f%%; rel. L1 of the single-scattering reference against it %.4f\n",
+                        what, multipleSpp, all, single, all > 0.0 ? 100.0 * (1.0 - single / all) : 0.0, relativeL1(ref, multiple));
+        }
+    }
+
+    auto context = gl::EglContext::createHeadless(gl::Api::Gl45Core, error);
+    if (!context) {
+        std::fprintf(stderr, "no GL 4.5 core context: %s\n", error.c_str());
+        return 1;
+    }
+    const std::string device = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
+    // Software rasterisers answer timer queries with numbers unrelated to the work (a 16-step march of
+    // 19k pixels "in 0.07 ms" on llvmpipe): there, only the glFinish-bracketed wall time means anything.
+    const bool software = device.find("llvmpipe") != std::string::npos || device.find("softpipe") != std::string::npos;
+    media::VolumetricSettings vs;
+    vs.shadowMapSize = shadowMap;
+    vs.shadowBias = shadowBias;
+    vs.lightVolumeGridSize = gridSize;
+    auto renderer = media::VolumetricRenderer::create(scene, vs, error);
+    if (!renderer) {
+        std::fprintf(stderr, "volumetric renderer: %s\n", error.empty() ? "no volumetric light" : error.c_str());
+        return 1;
+    }
+    gl::RenderTarget target = gl::RenderTarget::create(width, height, true, error);
+    if (!target || !target.isFloat()) {
+        std::fprintf(stderr, "RGBA32F target: %s\n", error.c_str());
+        return 1;
+    }
+    const Camera& camera = scene.camera;
+    const float zero[4] = {0, 0, 0, 0};
+    auto shared = [&] {
+        renderer->renderSceneDistance(camera, width, height);
+        renderer->renderShadowMaps(lights);
+    };
+    shared();
+    const Timing sharedTime = timePass(frames, !software, shared);
+
+    const std::filesystem::path csvPath = std::filesystem::path(outDir) / "media_eval.csv";
+    std::ofstream csv(csvPath);
+    // The shadow map's own converged answer: ray marching at many steps. Error against it isolates
+    // the sampling along the ray (what Paper II's light volumes remove) from the shadow map's
+    // discretisation and bias, which both methods share and the reference column includes.
+    glClearNamedFramebufferfv(target.framebuffer(), GL_COLOR, 0, zero);
+    renderer->renderRayMarch(camera, target.framebuffer(), width, height, convergedSteps);
+    const Image converged = target.readLinear();
+    csv << "scene,device,method,steps,shadow_map,shadow_bias,width,height,ms,wall_ms,gpu_ms,shared_ms,rel_l1,rel_rmse,"
+           "rel_l1_vs_shadowmap,first_ms\n";
+    auto row = [&](const std::string& method, int n, const Timing& t, const Image& img) {
+        const double ms = t.gpuMs >= 0.0 ? t.gpuMs : t.wallMs;
+        const double sharedMs = sharedTime.gpuMs >= 0.0 ? sharedTime.gpuMs : sharedTime.wallMs;
+        const double l1 = relativeL1(img, ref), rmse = relativeRmse(img, ref), l1sm = relativeL1(img, converged);
+        csv << fmt::format("{},\"{}\",{},{},{},{},{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.5f},{:.5f},{:.5f},{:.2f}\n", scene.name,
+                           device, method, n, shadowMap, shadowBias, width, height, ms, t.wallMs, t.gpuMs, sharedMs, l1, rmse,
+                           l1sm, t.firstMs);
+        std::printf("%-12s %4d steps  %9.3f ms (first call %.0f ms)  rel L1 %.4f  rel RMSE %.4f  rel L1 vs %d-step march %.4f\n",
+                    method.c_str(), n, ms, t.firstMs, l1, rmse, convergedSteps, l1sm);
+    };
+    std::printf("%s, %dx%d, shadow map %d, %s; shared passes %.3f ms\n", scene.name.c_str(), width, height, shadowMap,
+                device.c_str(), sharedTime.gpuMs >= 0.0 ? sharedTime.gpuMs : sharedTime.wallMs);
+    row("reference", strata / 4, Timing{refSeconds * 1e3, -1.0}, coarse);
+
+    auto evaluate = [&](media::VolumetricMethod method, int n, const std::string& name) {
+        auto pass = [&] {
+            if (method == media::VolumetricMethod::LightVolume) renderer->renderLightVolumes(camera, target.framebuffer(), width, height);
+            else renderer->renderRayMarch(camera, target.framebuffer(), width, height, n);
+        };
+        // The first call compiles the driver's shader variant (llvmpipe JIT-compiles at the first draw):
+        // kept out of the timing, reported apart as first_ms.
+        glFinish();
+        const double first0 = nowMs();
+        pass();
+        glFinish();
+        const double firstMs = nowMs() - first0;
+        Timing t = timePass(frames, !software, pass);
+        t.firstMs = firstMs;
+        glClearNamedFramebufferfv(target.framebuffer(), GL_COLOR, 0, zero);
+        pass();
+        const Image img = target.readLinear();
+        writePfm(std::filesystem::path(outDir) / (name + ".pfm"), img, error);
+        writePng(std::filesystem::path(outDir) / (name + ".png"), img, 4.0f, error);
+        row(method == media::VolumetricMethod::LightVolume ? "lightvolume" : "raymarch", n, t, img);
+    };
+    evaluate(media::VolumetricMethod::LightVolume, 0, "lightvolume");
+    for (int n : steps) evaluate(media::VolumetricMethod::RayMarch, n, fmt::format("raymarch{}", n));
+    if (const GLenum e = glGetError(); e != GL_NO_ERROR) {
+        std::fprintf(stderr, "GL error 0x%x\n", e);
+        return 1;
+    }
+    std::printf("wrote %s\n", csvPath.string().c_str());
+    return 0;
+}

@@ -1,0 +1,99 @@
+#!/usr/bin/python3
+"""Plot and table for lightwire-media-eval (issue 7): error against run time of Paper II's polygonal
+light volumes and of shadow-map ray marching, against the converged single-scattering reference.
+
+Usage: plot_media_eval.py <media_eval.csv>. Writes media_eval.png and media_eval.md beside the CSV and
+prints the Markdown table. "Equal time": the ray-marching error interpolated (log-log, in run time) at
+the light volume's run time; the ratio says how many times lower the light volume's error is there.
+Runs on Debian's /usr/bin/python3 with python3-matplotlib.
+"""
+import csv
+import math
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def interp_loglog(x, xs, ys):
+    """ys at x, log-log linear between the bracketing points; None outside [min xs, max xs]."""
+    pts = sorted(zip(xs, ys))
+    for (x0, y0), (x1, y1) in zip(pts, pts[1:]):
+        if x0 <= x <= x1 and x0 > 0 and x1 > x0 and y0 > 0 and y1 > 0:
+            f = (math.log(x) - math.log(x0)) / (math.log(x1) - math.log(x0))
+            return math.exp(math.log(y0) + f * (math.log(y1) - math.log(y0)))
+    return None
+
+
+def main():
+    if len(sys.argv) != 2:
+        sys.exit(__doc__)
+    path = Path(sys.argv[1])
+    rows = list(csv.DictReader(path.open()))
+    if not rows:
+        sys.exit(f"{path}: no rows")
+    for r in rows:
+        for k in ("ms", "shared_ms", "rel_l1", "rel_rmse", "rel_l1_vs_shadowmap", "first_ms"):
+            r[k] = float(r[k])
+        r["steps"] = int(r["steps"])
+    ref = [r for r in rows if r["method"] == "reference"]
+    lv = [r for r in rows if r["method"] == "lightvolume"]
+    rm = sorted((r for r in rows if r["method"] == "raymarch"), key=lambda r: r["steps"])
+    head = rows[0]
+
+    lines = [
+        f"Scene `{head['scene']}`, {head['width']}x{head['height']}, shadow map {head['shadow_map']}², "
+        f"device {head['device']}; time = the method's own pass (shared scene-distance + shadow-map passes: "
+        f"{head['shared_ms']:.2f} ms). Error against the converged reference (exact ray-traced volumetric shadows).",
+        "",
+        "| method | ms | rel. L1 error | rel. RMSE | rel. L1 vs. converged shadow-map march | first call ms |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for r in lv + rm:
+        name = "light volume (Paper II)" if r["method"] == "lightvolume" else f"ray march, {r['steps']} steps"
+        lines.append(f"| {name} | {r['ms']:.3f} | {r['rel_l1']:.4f} | {r['rel_rmse']:.4f} | "
+                     f"{r['rel_l1_vs_shadowmap']:.4f} | {r['first_ms']:.0f} |")
+    for r in ref:
+        lines.append(f"| reference at 1/4 of its strata ({r['steps']}), vs. the reference | – | {r['rel_l1']:.5f} | "
+                     f"{r['rel_rmse']:.5f} | {r['rel_l1_vs_shadowmap']:.4f} | – |")
+    if lv and rm:
+        t = lv[0]["ms"]
+        for metric in ("rel_l1", "rel_rmse"):
+            match = [r for r in rm if r[metric] <= lv[0][metric]]
+            if match:
+                lines.append(f"\nRay marching reaches the light volume's {metric} ({lv[0][metric]:.4f}) at {match[0]['steps']} "
+                             f"steps, {match[0]['ms']:.3f} ms (light volume {t:.3f} ms).")
+            e = interp_loglog(t, [r["ms"] for r in rm], [r[metric] for r in rm])
+            if e is None:
+                lines.append(f"\nEqual time ({metric}): the light volume's {t:.3f} ms lies outside the ray-marching sweep "
+                             f"({rm[0]['ms']:.3f} … {rm[-1]['ms']:.3f} ms).")
+            else:
+                lines.append(f"\nEqual time ({metric}): ray marching at {t:.3f} ms ≈ {e:.4f}, light volume "
+                             f"{lv[0][metric]:.4f}: {e / lv[0][metric]:.1f}× lower error.")
+    table = "\n".join(lines) + "\n"
+    (path.parent / "media_eval.md").write_text(table)
+    print(table)
+
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    ax.loglog([r["ms"] for r in rm], [r["rel_l1"] for r in rm], "o-", label="ray marching (16 ... 256 steps)")
+    for r in rm:
+        ax.annotate(str(r["steps"]), (r["ms"], r["rel_l1"]), textcoords="offset points", xytext=(4, 4), fontsize=8)
+    if lv:
+        ax.loglog([lv[0]["ms"]], [lv[0]["rel_l1"]], "s", color="C3", markersize=8, label="light volume (Paper II)")
+    for r in ref:
+        if r["rel_l1"] > 0:  # a log axis has no 0: a converged reference shows no line
+            ax.axhline(r["rel_l1"], color="grey", ls=":", lw=1, label="reference, own error")
+    ax.set_xlabel("pass time [ms]")
+    ax.set_ylabel("relative L1 error vs. reference")
+    ax.set_title(f"{head['scene']} {head['width']}x{head['height']}, shadow map {head['shadow_map']}\n{head['device']}", fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path.parent / "media_eval.png", dpi=120)
+
+
+if __name__ == "__main__":
+    main()
