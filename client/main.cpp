@@ -1,6 +1,7 @@
 // lightwire-client: renders a scene with the lights a lightwire-server streams (primary lights and
 // VPLs of indirect light), headless through EGL or in a GLFW window; keeps rendering with what it
 // last knew, plus a fallback ambient term, when the server is away (thesis §4.2).
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -37,6 +38,8 @@ struct Options {
     int width = 640;
     int height = 480;
     int frames = 1;
+    bool framesGiven = false;  // --window runs until closed unless --frames was given
+    std::string screenshot;
     std::string out = "out/frame.png";
     std::string linearOut;
     double waitSeconds = 10.0;
@@ -200,8 +203,17 @@ int runHeadless(const Options& opt, const lw::Scene& scene, LightSource& src, fl
         if (!writePng(png, image, target.isFloat() ? opt.exposure : 1.0f, error)) return false;
         return pfm.empty() || writePfm(pfm, image, error);
     };
+    // Per-frame GPU time: the sum of the passes' timer queries (GL_EXT_disjoint_timer_query) where the
+    // context has them for every frame, else (for the whole run, so frames stay comparable) the wall
+    // time of the frame up to glFinish(), CPU passes included.
+    std::vector<double> gpuFrameMs, wallFrameMs;
+    bool gpuFromTimers = renderer->timer().gpuTimersAvailable();  // and every summarised frame has its GPU time
+    const bool perFrame = !pathKeys.empty() || opt.frames > 1;
+    if (perFrame) std::printf("timing:   %s\n", renderer->timer().gpuTimersAvailable() ? "GPU timer queries per pass (cpu/gpu ms)"
+                                                                                    : "no GPU timer queries: frame time is the wall time up to glFinish()");
     for (int f = 0; f < opt.frames; ++f) {
         if (nextLights(src, scene, lights, ambient, fallbackAmbient, f == 0)) renderer->setLights(lights);
+        glFinish();  // earlier work (uploads, the last frame) is not this frame's time
         const auto t0 = std::chrono::steady_clock::now();
         target.bind();
         gl::FrameParams params;
@@ -218,17 +230,36 @@ int runHeadless(const Options& opt, const lw::Scene& scene, LightSource& src, fl
         glFinish();
         const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         totalMs += ms;
-        if (!pathKeys.empty()) {
+        double frameGpuMs = -1.0;  // no GPU time for this frame
+        if (perFrame) {
             renderer->timer().flush();
+            double sum = 0.0;
+            bool all = !renderer->timer().latest().empty();
+            for (const auto& p : renderer->timer().latest()) {
+                all = all && p.hasGpu;
+                sum += p.gpuMs;
+            }
+            if (all) frameGpuMs = sum;
+            if (f > 0 || opt.frames == 1) gpuFromTimers = gpuFromTimers && all;
+            gpuFrameMs.push_back(frameGpuMs);
+            wallFrameMs.push_back(ms);
+        }
+        const std::string gpuText = frameGpuMs >= 0.0 ? fmt::format("{:8.2f} ms", frameGpuMs) : std::string("       - ms");
+        if (!pathKeys.empty()) {
             const std::filesystem::path png = std::filesystem::path(opt.out) / fmt::format("frame_{:04d}.png", f);
             const std::string pfm = opt.linearOut.empty() ? "" : (std::filesystem::path(opt.linearOut) / fmt::format("frame_{:04d}.pfm", f)).string();
             if (!writeFrame(png, pfm)) {
                 log::error("{}", error);
                 return 1;
             }
-            std::printf("frame %4d  t=%6.2f s  %8.1f ms  [%s]  %s  %u clusters, %llu pairs%s\n", f, seconds, ms, renderer->timer().report().c_str(),
+            std::printf("frame %4d  t=%6.2f s  %8.1f ms  gpu %s  [%s]  %s  %u clusters, %llu pairs%s\n", f, seconds, ms, gpuText.c_str(),
+                        renderer->timer().report().c_str(),
                         toString(mode), renderer->stats().clusters, static_cast<unsigned long long>(renderer->stats().pairs),
                         opt.heatmap ? fmt::format(", {:.0f} lighting computations ({:.0f} contributing)", evaluatedTotal, contributingTotal).c_str() : "");
+            std::fflush(stdout);
+        }
+        else if (perFrame) {
+            std::printf("frame %4d  wall %8.2f ms  gpu %s  [%s]\n", f, ms, gpuText.c_str(), renderer->timer().report().c_str());
             std::fflush(stdout);
         }
         log::debug("frame {}: {:.1f} ms, {} lights", f, ms, renderer->lightCount());
@@ -258,6 +289,26 @@ int runHeadless(const Options& opt, const lw::Scene& scene, LightSource& src, fl
                 src.haveServerLights ? "" : fmt::format(", fallback ambient {:.3g}", ambient.r).c_str());
     std::printf("frames:   %d at %dx%d, %.1f ms per frame (%s, %s target)\n", opt.frames, opt.width, opt.height, totalMs / opt.frames,
                 toString(mode), target.isFloat() ? "RGBA32F" : "RGBA8");
+    if (perFrame) {
+        // The first frame builds textures and compiles lazily: left out when there are more.
+        auto summary = [](const std::vector<double>& all, double& median, double& mean, double& min) {
+            std::vector<double> t(all.begin() + (all.size() > 1 ? 1 : 0), all.end());
+            std::sort(t.begin(), t.end());
+            mean = 0.0;
+            for (double v : t) mean += v;
+            mean /= static_cast<double>(t.size());
+            median = t[t.size() / 2];
+            min = t.front();
+            return t.size();
+        };
+        double median = 0.0, mean = 0.0, min = 0.0;
+        const size_t n = summary(gpuFromTimers ? gpuFrameMs : wallFrameMs, median, mean, min);
+        std::printf("gpu:      median %.3f ms, mean %.3f ms, min %.3f ms per frame over %zu frame(s), %s, %dx%d, %zu lights (%s)\n", median, mean,
+                    min, n, toString(mode), opt.width, opt.height, lights.size(), gpuFromTimers ? "GPU timer queries" : "wall time to glFinish");
+        summary(wallFrameMs, median, mean, min);
+        std::printf("wall:     median %.3f ms, mean %.3f ms, min %.3f ms per frame (CPU passes, read-backs and GPU, to glFinish)\n", median, mean,
+                    min);
+    }
     std::printf("shading:  %s\n", shadingSummary(*renderer).c_str());
     std::printf("passes:   %s\n", renderer->timer().report().c_str());
     if (opt.heatmap)
@@ -304,9 +355,15 @@ int runWindow(const Options& opt, const lw::Scene& scene, LightSource& src, floa
     }
     const float speed = 0.25f * scene.bounds.diagonal();
     auto last = std::chrono::steady_clock::now();
+    const auto start = last;
     bool first = true;
     int framesThisSecond = 0;
+    int frame = 0;
     auto secondStart = last;
+    gl::ShadingMode shownMode = mode;
+    bool shownHeatmap = heatmap;
+    std::printf("window:   %s\n", window->description().c_str());
+    std::printf("overlay:  %s\n", overlay ? "Dear ImGui" : "none (built without libimgui-dev): numbers in the window title");
     while (!window->shouldClose()) {
         window->pollEvents();
         const auto now = std::chrono::steady_clock::now();
@@ -367,11 +424,27 @@ int runWindow(const Options& opt, const lw::Scene& scene, LightSource& src, floa
             ui.heatmap = heatmap;
             glBindFramebuffer(GL_FRAMEBUFFER, 0);
             glViewport(0, 0, std::max(1, size.x), std::max(1, size.y));
+            ui.droppedPairs = st.droppedPairs;
+            ui.lightsDropped = st.lightsDropped;
             overlay->draw(ui);
             mode = static_cast<gl::ShadingMode>(ui.shadingMode);
             heatmap = ui.heatmap;
         }
+        if (mode != shownMode || heatmap != shownHeatmap) {
+            log::info("frame {}: shading {}{}", frame, toString(mode), heatmap ? " with heat map" : "");
+            shownMode = mode;
+            shownHeatmap = heatmap;
+        }
+        ++frame;
+        const bool lastFrame = opt.framesGiven && frame >= opt.frames;
+        if (lastFrame && !opt.screenshot.empty()) {
+            if (!window->saveScreenshot(opt.screenshot, error)) {
+                log::error("--screenshot: {}", error);
+                return 1;
+            }
+        }
         window->swapBuffers();
+        if (lastFrame) window->setShouldClose(true);
         ++framesThisSecond;
         if (now - secondStart >= std::chrono::seconds(1)) {
             const std::string link = src.net ? toString(src.net->state()) : "no server";
@@ -386,6 +459,11 @@ int runWindow(const Options& opt, const lw::Scene& scene, LightSource& src, floa
             }
         }
     }
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::printf("frames:   %d in %.1f s (%.1f ms per frame), last %s%s, %d lights\n", frame, seconds, frame > 0 ? 1000.0 * seconds / frame : 0.0,
+                toString(mode), heatmap ? " with heat map" : "", renderer->lightCount());
+    std::printf("shading:  %s\n", shadingSummary(*renderer).c_str());
+    if (!opt.screenshot.empty() && opt.framesGiven) std::printf("wrote:    %s\n", opt.screenshot.c_str());
     return 0;
 }
 
@@ -403,7 +481,11 @@ int main(int argc, char** argv) {
     app.add_flag("--window", opt.window, "open a window (GLFW, EGL context API) with a fly camera")->excludes(headless);
     app.add_option("--width", opt.width, "image width in pixels")->capture_default_str()->check(CLI::Range(1, 16384));
     app.add_option("--height", opt.height, "image height in pixels")->capture_default_str()->check(CLI::Range(1, 16384));
-    app.add_option("--frames", opt.frames, "headless: frames to render (the last is written)")->capture_default_str()->check(CLI::Range(1, 100000));
+    auto* frames = app.add_option("--frames", opt.frames, "headless: frames to render (the last is written; more than one prints per-frame "
+                                  "CPU/GPU timings); window: close after this many (default: when closed)")
+                       ->capture_default_str()
+                       ->check(CLI::Range(1, 100000));
+    app.add_option("--screenshot", opt.screenshot, "window: save the last of --frames frames, overlay included, as PNG");
     app.add_option("--out", opt.out, "headless: PNG to write")->capture_default_str();
     app.add_option("--linear-out", opt.linearOut, "headless: also write linear radiance as PFM");
     app.add_option("--wait", opt.waitSeconds, "headless: seconds to wait for the server's lights")->capture_default_str()->check(CLI::Range(0.0, 3600.0));
@@ -425,6 +507,11 @@ int main(int argc, char** argv) {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
         return app.exit(e);
+    }
+    opt.framesGiven = frames->count() > 0;
+    if (!opt.screenshot.empty() && !(opt.window && opt.framesGiven)) {
+        std::fprintf(stderr, "lightwire-client: --screenshot needs --window and --frames N (headless runs write --out)\n");
+        return 2;
     }
     lw::log::Level level;
     if (!lw::log::parseLevel(opt.logLevel, level)) {

@@ -7,7 +7,7 @@
 //   ranges[cluster] = {offset, count} into `indices`;  indices = light numbers, grouped by cluster,
 //   ascending within a cluster. indices[0, globalCount) is the global list (directional lights), which
 //   every fragment shades before its cluster's list.
-// Both go to the GPU unchanged as integer textures (client/gl/cluster_textures.h).
+// Both go to the GPU unchanged as integer textures (client/gl/clustered_textures.h).
 //
 // No fixed light cap: lists grow with the frame. Past `indexCapacity` (what the GPU's textures hold)
 // each over-full cluster keeps its most important lights (largest peak intensity) and the rest are

@@ -77,6 +77,7 @@ int main(int argc, char** argv) {
     log::setTag("cluster_lighting_table");
     std::string sceneName = "atrium", pathName = "flythrough", heatmaps;
     int views = 5, width = 320, height = 180, frames = 30, tilesY = 0, tilePx = 0;
+    float heatmapMax = 64.0f;
     size_t lightCount = 4096;
     bool memory = false, frameTime = false;
     CLI::App app{"clustering figures of merit: lighting computations, memory, GPU frame time"};
@@ -90,6 +91,7 @@ int main(int argc, char** argv) {
     app.add_option("--cluster-tiles", tilesY, "rows of tiles in the nearest cascade (default: ClusterConfig's)");
     app.add_option("--tile-px", tilePx, "tiled shading's tile size (default: the nearest cascade's)");
     app.add_option("--heatmaps", heatmaps, "directory for heat-map PNGs (lights evaluated per pixel)");
+    app.add_option("--heatmap-max", heatmapMax, "lights per pixel drawn red in the heat maps")->capture_default_str();
     app.add_flag("--memory", memory, "print the bytes of the cluster structures for one frame");
     app.add_flag("--frame-time", frameTime, "print GPU frame times of clustered shading");
     CLI11_PARSE(app, argc, argv);
@@ -205,12 +207,12 @@ int main(int argc, char** argv) {
             if (m == 2) exact = contributing;
             if (!heatmaps.empty() && m < 2) {
                 const std::string file = fmt::format("{}/view{}_{}.png", heatmaps, v, toString(modes[m]));
-                if (!writeHeatmapPng(file, count, width, height, 64.0f, error)) log::error("{}", error);
+                if (!writeHeatmapPng(file, count, width, height, heatmapMax, error)) log::error("{}", error);
             }
             if (!heatmaps.empty() && m == 2) {
                 for (size_t i = 0; i < count.size(); ++i) count[i] = rgba[4 * i + 1];
                 const std::string file = fmt::format("{}/view{}_exact.png", heatmaps, v);
-                if (!writeHeatmapPng(file, count, width, height, 64.0f, error)) log::error("{}", error);
+                if (!writeHeatmapPng(file, count, width, height, heatmapMax, error)) log::error("{}", error);
             }
         }
         std::printf("t=%-4.1f %12.0f %12.0f %12.0f %12.0f %10.2f %10.2f %9.2f %9.2f\n", t, exact, evaluated[0], evaluated[1], evaluated[2],
@@ -223,7 +225,7 @@ int main(int argc, char** argv) {
     }
     std::printf("%-6s %12.0f %12.0f %12.0f %12.0f %10.2f %10.2f\n", "all", sums[0], sums[1], sums[2], sums[3], sums[1] / std::max(1.0, sums[0]),
                 sums[2] / std::max(1.0, sums[0]));
-    std::printf("(heat maps: blue = 1 light, red = 64+ lights evaluated per pixel%s)\n",
+    std::printf("(heat maps: blue = 1 light, red = %.0f+ lights evaluated per pixel%s)\n", heatmapMax,
                 heatmaps.empty() ? "; --heatmaps DIR writes them" : (", in " + heatmaps).c_str());
     return 0;
 }

@@ -11,4 +11,4 @@ add_library(lightwire_gl STATIC
 )
 target_link_libraries(lightwire_gl
   PUBLIC lightwire_shared OpenGL::EGL PkgConfig::GLES glfw fmt::fmt
-  PRIVATE lightwire_warnings)
+  PRIVATE lightwire_warnings PkgConfig::STB)

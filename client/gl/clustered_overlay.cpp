@@ -46,6 +46,10 @@ void Overlay::draw(OverlayState& s) {
     if (s.shadingMode != 2)
         ImGui::Text("%s %u, pairs %llu, assign %.2f ms", s.shadingMode == 1 ? "tiles" : "clusters", s.clusters, s.pairs, s.assignMs);
     ImGui::Text("cluster data %.2f MiB", s.clusterMiB);
+    // Past the GPU's texture capacity the renderer keeps the brightest lights: say so where it is seen.
+    if (s.droppedPairs > 0 || s.lightsDropped > 0)
+        ImGui::TextColored(ImVec4(1.0f, 0.4f, 0.3f, 1.0f), "over GPU capacity: %u lights, %llu pairs dropped (dimmest)", s.lightsDropped,
+                           s.droppedPairs);
     ImGui::Text("server %s", s.connection.c_str());
     ImGui::Text("received %.1f KiB/s", s.bytesPerSecond / 1024.0);
     ImGui::Separator();

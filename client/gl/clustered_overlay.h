@@ -24,6 +24,8 @@ struct OverlayState {
     std::string connection;  // e.g. "connected to 127.0.0.1:7447" or "no server"
     double bytesPerSecond = 0.0;
     double clusterMiB = 0.0;
+    unsigned long long droppedPairs = 0;  // light-cluster pairs past the index texture's capacity
+    unsigned lightsDropped = 0;           // lights past the light texture's capacity
     // Edited by the user:
     int shadingMode = 0;  // 0 clustered, 1 tiled, 2 brute (ShadingMode's order)
     bool heatmap = false;

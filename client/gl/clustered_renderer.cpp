@@ -129,10 +129,24 @@ std::unique_ptr<ClusteredRenderer> ClusteredRenderer::create(const Scene& scene,
     GLint maxSize = 2048;
     glGetIntegerv(GL_MAX_TEXTURE_SIZE, &maxSize);
     // ES 3.0 guarantees GL_MAX_TEXTURE_SIZE >= 2048: 512 lights a row, so >= 1,048,576 lights.
-    r->lightCapacity_ = static_cast<uint64_t>(kLightsPerRow) * static_cast<uint64_t>(std::max(2048, static_cast<int>(maxSize)));
-    r->assigner_.setIndexCapacity(r->textures_.indexCapacity());
+    r->gpuLightCapacity_ = static_cast<uint64_t>(kLightsPerRow) * static_cast<uint64_t>(std::max(2048, static_cast<int>(maxSize)));
+    r->lightCapacity_ = r->gpuLightCapacity_;
+    r->indexCapacity_ = r->textures_.indexCapacity();
+    r->assigner_.setIndexCapacity(r->indexCapacity_);
     r->setLights({});
     return r;
+}
+
+void ClusteredRenderer::setAssignThreads(unsigned threads) {
+    assigner_ = ClusterAssigner(threads);
+    assigner_.setIndexCapacity(indexCapacity_);
+}
+
+void ClusteredRenderer::limitCapacity(uint64_t maxIndices, uint64_t maxLights) {
+    indexCapacity_ = maxIndices > 0 ? std::min(maxIndices, textures_.indexCapacity()) : textures_.indexCapacity();
+    lightCapacity_ = maxLights > 0 ? std::min(maxLights, gpuLightCapacity_) : gpuLightCapacity_;
+    assigner_.setIndexCapacity(indexCapacity_);
+    lightsDirty_ = true;
 }
 
 void ClusteredRenderer::setLights(const std::vector<Light>& lights) {

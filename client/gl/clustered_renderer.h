@@ -58,7 +58,11 @@ public:
     void setHeatmapMax(float lights) { heatmapMax_ = lights; }
     // Tiled shading's tile size in pixels; 0 = cascade 0's tile of the clustered grid (the default).
     void setTilePx(int px) { tilePx_ = px; }
-    void setAssignThreads(unsigned threads) { assigner_ = ClusterAssigner(threads); }
+    void setAssignThreads(unsigned threads);
+    // Lowers the capacities below what this GPU's textures hold (0: keep the GPU's), as a smaller GPU
+    // would have them (tests of the graceful degradation past capacity); the light cap applies from the
+    // next setLights().
+    void limitCapacity(uint64_t maxIndices, uint64_t maxLights);
 
     int lightCount() const { return static_cast<int>(lights_.size()); }
     const ShadingStats& stats() const { return stats_; }
@@ -87,6 +91,8 @@ private:
     std::vector<Light> lights_;
     LightTexture lightTexture_;
     uint64_t lightCapacity_ = 0;
+    uint64_t gpuLightCapacity_ = 0;
+    uint64_t indexCapacity_ = 0;
     bool warnedLightCap_ = false;
 
     ClusterGrid grid_;

@@ -4,6 +4,9 @@
 #include <GLFW/glfw3.h>
 
 #include <cstdlib>
+#include <vector>
+
+#include <stb_image_write.h>
 
 #include <fmt/format.h>
 
@@ -125,6 +128,36 @@ bool GlfwWindow::mouseButtonDown(int glfwButton) const {
 void GlfwWindow::captureCursor(bool capture) {
     glfwSetInputMode(window_, GLFW_CURSOR, capture ? GLFW_CURSOR_DISABLED : GLFW_CURSOR_NORMAL);
     haveCursor_ = false;  // the jump when switching modes is not a movement
+}
+
+bool GlfwWindow::saveScreenshot(const std::filesystem::path& path, std::string& error) const {
+    const glm::ivec2 size = framebufferSize();
+    if (size.x <= 0 || size.y <= 0) {
+        error = fmt::format("{}: the window has no pixels to save", path.string());
+        return false;
+    }
+    GLint previous = 0;
+    glGetIntegerv(GL_READ_FRAMEBUFFER_BINDING, &previous);
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
+    // RGBA / UNSIGNED_BYTE is the one format-type pair ES 3.0 guarantees for glReadPixels.
+    std::vector<unsigned char> rgba(static_cast<size_t>(size.x) * size.y * 4);
+    glPixelStorei(GL_PACK_ALIGNMENT, 1);
+    glReadPixels(0, 0, size.x, size.y, GL_RGBA, GL_UNSIGNED_BYTE, rgba.data());
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, static_cast<GLuint>(previous));
+    std::vector<unsigned char> rgb(static_cast<size_t>(size.x) * size.y * 3);
+    for (int y = 0; y < size.y; ++y)  // GL rows start at the bottom, PNG rows at the top
+        for (int x = 0; x < size.x; ++x)
+            for (int c = 0; c < 3; ++c)
+                rgb[(static_cast<size_t>(size.y - 1 - y) * size.x + x) * 3 + c] = rgba[(static_cast<size_t>(y) * size.x + x) * 4 + c];
+    if (path.has_parent_path()) {
+        std::error_code ec;
+        std::filesystem::create_directories(path.parent_path(), ec);
+    }
+    if (!stbi_write_png(path.string().c_str(), size.x, size.y, 3, rgb.data(), size.x * 3)) {
+        error = fmt::format("{}: cannot write PNG", path.string());
+        return false;
+    }
+    return true;
 }
 
 std::string GlfwWindow::description() const {

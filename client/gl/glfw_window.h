@@ -2,6 +2,7 @@
 // A window with a GL context for interactive use: GLFW 3.3 with the EGL context API (so the same
 // libEGL/libGLESv2 path as headless), ES 3.0 or GL 4.5 core. Keyboard and mouse state for a fly camera.
 // GLFW is initialised with the first window and terminated with the last; use from the main thread.
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -39,6 +40,10 @@ public:
     glm::dvec2 cursorDelta() const { return cursorDelta_; }
     // Hides and captures the cursor (unbounded deltas for mouse-look) or releases it.
     void captureCursor(bool capture);
+
+    // Writes the default framebuffer's back buffer (what the next swapBuffers() shows, overlay included)
+    // as an 8-bit RGB PNG. Call after drawing and before swapping. False and `error` naming the file on failure.
+    bool saveScreenshot(const std::filesystem::path& path, std::string& error) const;
 
     GLFWwindow* handle() const { return window_; }
     Api api() const { return api_; }

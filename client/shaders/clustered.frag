@@ -127,6 +127,9 @@ void main() {
     vec3 e = vec3(0.0);
     float evaluated = 0.0;
     float contributing = 0.0;
+    // Mesa's llvmpipe ends a shader invocation's loops after 65535 iterations in all (its guard against
+    // endless loops): brute force through the global list holds at most that many lights there, while
+    // cluster lists stay far shorter. GPUs have no such limit.
     for (int g = 0; g < uGlobalCount; ++g) {
         vec3 c = irradiance(int(lightIndex(uint(g))), vWorldPosition, n);
         e += c;

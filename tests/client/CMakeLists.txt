@@ -10,3 +10,10 @@ set_tests_properties(gl_platform_test PROPERTIES LABELS "gpu" TIMEOUT 120)
 
 # Every ES shader of the client validates as GLSL ES 3.00 (nothing past ES 3.0 slips in).
 lightwire_validate_shaders(TEST_NAME es3_shaders_glslang SOURCES ${LIGHTWIRE_ES3_SHADERS})
+
+# The window overlay (Dear ImGui over a clustered frame, read back through the screenshot path); like
+# the window test above it runs only when DISPLAY is set: xvfb-run -a ./window_overlay_test
+add_executable(window_overlay_test window_overlay_test.cpp)
+target_link_libraries(window_overlay_test PRIVATE lightwire_es3 PkgConfig::STB GTest::gtest GTest::gtest_main lightwire_warnings)
+add_test(NAME window_overlay_test COMMAND window_overlay_test)
+set_tests_properties(window_overlay_test PROPERTIES LABELS "gpu" TIMEOUT 120)
