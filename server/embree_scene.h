@@ -57,6 +57,11 @@ public:
     explicit EmbreeScene(const Scene& scene);
 
     bool intersect(const glm::vec3& origin, const glm::vec3& direction, float tMax, SurfaceHit& hit) const;
+    // Up to kPacketSize rays at once (Embree's 16-wide packet kernel): hits[i] is valid where the
+    // returned bit i is set. Pays off for coherent rays only, such as a light's first segments in
+    // sample order (instant_radiosity.cpp); results equal intersect()'s ray for ray.
+    static constexpr int kPacketSize = 16;
+    uint32_t intersect16(const glm::vec3* origins, const glm::vec3* directions, int count, float tMax, SurfaceHit* hits) const;
     // True when nothing lies on the open segment (tMin, tMax) along `direction`.
     bool visible(const glm::vec3& origin, const glm::vec3& direction, float tMin, float tMax) const;
     // Offset for secondary rays, scaled to the scene so tiny and huge scenes both work.
@@ -64,6 +69,9 @@ public:
     double buildMilliseconds() const { return buildMs_; }
 
 private:
+    void fillHit(const glm::vec3& origin, const glm::vec3& direction, float t, uint32_t geomID, uint32_t primID, float u, float v,
+                 glm::vec3 ng, SurfaceHit& hit) const;
+
     const Scene& scene_;
     RtcDevice device_;
     RtcScene rtcScene_;

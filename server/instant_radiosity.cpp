@@ -16,6 +16,8 @@ namespace lw {
 namespace {
 
 constexpr float kPi = 3.14159265358979f;
+constexpr uint32_t kMinPathsForPackets = 1024;
+constexpr uint32_t kMinPathsForParallel = 2048;
 
 float meanChannel(const glm::vec3& c) { return (c.r + c.g + c.b) / 3.0f; }
 
@@ -81,7 +83,8 @@ struct LightRay {
 };
 
 // One path start distributed as the light emits, given two sample coordinates in [0, 1)^2.
-std::optional<LightRay> sampleLight(const Light& light, uint32_t paths, float u1, float u2, const Bounds& bounds) {
+// `f`: the light's footprint() when it is directional, computed once per solve rather than per path.
+std::optional<LightRay> sampleLight(const Light& light, uint32_t paths, float u1, float u2, const Footprint& f) {
     const float phi = 2.0f * kPi * u2;
     if (light.type == LightType::Point) {
         const float z = 1.0f - 2.0f * u1;
@@ -95,11 +98,23 @@ std::optional<LightRay> sampleLight(const Light& light, uint32_t paths, float u1
         return LightRay{light.position, aroundAxis(light.direction, cosTheta, phi), light.intensity * weight, 0.0f};
     }
     if (light.type == LightType::Directional) {
-        const Footprint f = footprint(light, bounds);
         const glm::vec3 origin = f.corner + f.t * (u1 * f.extentT) + f.b * (u2 * f.extentB);
         return LightRay{origin, light.direction, light.intensity * (f.extentT * f.extentB / paths), 0.0f};
     }
     return std::nullopt;
+}
+
+// Interleaves the low 16 bits of x and y (x in the even bits).
+uint32_t morton2(uint32_t x, uint32_t y) {
+    const auto spread = [](uint32_t v) {
+        v &= 0xFFFFu;
+        v = (v | (v << 8)) & 0x00FF00FFu;
+        v = (v | (v << 4)) & 0x0F0F0F0Fu;
+        v = (v | (v << 2)) & 0x33333333u;
+        v = (v | (v << 1)) & 0x55555555u;
+        return v;
+    };
+    return spread(x) | (spread(y) << 1);
 }
 
 }  // namespace
@@ -156,6 +171,27 @@ InstantRadiosity::InstantRadiosity(const Scene& scene, const EmbreeScene& embree
             paths_[i] = std::clamp(share, 1u, kMaxVplSlotsPerLight / settings_.bounces);
         }
     }
+    // Each light's emission samples never change (ids and small-motion coherence depend on it), so
+    // they are drawn once here, with the order that traces them in coherent packets: paths sorted
+    // along a Morton curve over the two emission coordinates. Those map continuously to where a
+    // directional light's ray starts and where a point or spot light's ray points, so 16 neighbours
+    // in this order leave close together in nearly the same direction (Wald et al. 2001 on packet
+    // coherence; what Embree's 16-wide kernel needs to beat 16 single rays).
+    samples_.resize(primaries);
+    for (size_t i = 0; i < primaries; ++i) {
+        const uint32_t paths = paths_[i];
+        if (paths == 0) continue;
+        PathSamples& ps = samples_[i];
+        ps.u.resize(paths);
+        std::vector<std::pair<uint32_t, uint32_t>> keyed(paths);
+        for (uint32_t p = 0; p < paths; ++p) {
+            ps.u[p] = glm::vec2(static_cast<float>(rotatedHalton(0, p, i)), static_cast<float>(rotatedHalton(1, p, i)));
+            keyed[p] = {morton2(static_cast<uint32_t>(ps.u[p].x * 65536.0f), static_cast<uint32_t>(ps.u[p].y * 65536.0f)), p};
+        }
+        std::sort(keyed.begin(), keyed.end());
+        ps.order.resize(paths);
+        for (uint32_t k = 0; k < paths; ++k) ps.order[k] = keyed[k].second;
+    }
     // The irradiance at which a VPL's range ends: fixed from the flux the scene emits as loaded, so
     // ranges do not jump from tick to tick. Mean albedo 0.5 stands in for the unknown reflected
     // fraction; the bias of the cut is measured against the reference (tools/eval).
@@ -166,75 +202,114 @@ InstantRadiosity::InstantRadiosity(const Scene& scene, const EmbreeScene& embree
 }
 
 float InstantRadiosity::vplRange(const glm::vec3& intensity, bool* clamped) const {
-    const float reach = rangeForThreshold(intensity, rangeIrradiance_);
+    // rangeForThreshold() with no floor under the threshold: shared/light.cpp's 1e-12 W/m^2 floor is
+    // an absolute number, and a 1e4 m scene's threshold lies below it (ranges came out 4x short).
+    const float peak = std::max({intensity.r, intensity.g, intensity.b, 0.0f});
+    const float reach = rangeIrradiance_ > 0.0f ? std::sqrt(peak / rangeIrradiance_) : maxRange_;
     if (clamped) *clamped = !(reach > minRange_);  // the ceiling cuts nothing: it spans the scene
     return std::clamp(std::isfinite(reach) ? reach : maxRange_, minRange_, maxRange_);
 }
 
 template <class Emit>
-std::vector<Light> InstantRadiosity::tracePaths(uint32_t lightIndex, uint32_t paths, int firstBounceDimension, Emit&& emit,
+std::vector<Light> InstantRadiosity::tracePaths(uint32_t lightIndex, uint32_t paths, const uint32_t* order, int firstBounceDimension, Emit&& emit,
                                                 VplStats* stats) const {
     const auto start = std::chrono::steady_clock::now();
     const uint32_t bounces = settings_.bounces;
     const float eps = embree_.rayEpsilon();
     const float tMax = 4.0f * scene_.bounds.diagonal() + 1.0f;
+    const uint64_t seed = lightIndex;
+    constexpr uint32_t kPacket = EmbreeScene::kPacketSize;
 
     std::vector<Light> slots(static_cast<size_t>(paths) * bounces);
     std::vector<uint8_t> used(slots.size(), 0);
     std::atomic<uint64_t> rays{0};
     std::atomic<uint32_t> clamped{0}, lost{0};
-    tbb::parallel_for(tbb::blocked_range<uint32_t>(0, paths, 64), [&](const tbb::blocked_range<uint32_t>& range) {
+    const uint32_t packets = (paths + kPacket - 1) / kPacket;
+    const auto tracePackets = [&](const tbb::blocked_range<uint32_t>& range) {
         uint64_t localRays = 0;
         uint32_t localClamped = 0, localLost = 0;
-        for (uint32_t p = range.begin(); p != range.end(); ++p) {
-            const uint64_t seed = lightIndex;
-            const std::optional<LightRay> emitted = emit(p, seed);
-            if (!emitted) continue;
-            glm::vec3 origin = emitted->origin, dir = emitted->direction, flux = emitted->flux;
-            for (uint32_t b = 0; b < bounces; ++b) {
-                SurfaceHit hit;
-                ++localRays;
-                if (!embree_.intersect(origin, dir, tMax, hit)) break;
-                if (b == 0 && emitted->range > 0.0f) {
-                    // The range window the client applies to direct light applies to what reaches the
-                    // first bounce too; 1/d^2 is already in the solid-angle sampling.
-                    const float x = hit.distance / emitted->range;
-                    const float window = glm::clamp(1.0f - x * x * x * x, 0.0f, 1.0f);
-                    flux *= window * window;
+        uint32_t pathOf[kPacket];
+        LightRay emitted[kPacket];
+        glm::vec3 origins[kPacket], directions[kPacket];
+        SurfaceHit hits[kPacket];
+        for (uint32_t packet = range.begin(); packet != range.end(); ++packet) {
+            int n = 0;
+            for (uint32_t k = packet * kPacket; k < std::min(paths, (packet + 1) * kPacket); ++k) {
+                const uint32_t p = order ? order[k] : k;
+                const std::optional<LightRay> ray = emit(p);
+                if (!ray) continue;
+                pathOf[n] = p;
+                emitted[n] = *ray;
+                origins[n] = ray->origin;
+                directions[n] = ray->direction;
+                ++n;
+            }
+            // First segments: one packet when they are coherent (sorted samples), single rays when not.
+            uint32_t hitMask = 0;
+            if (order) {
+                hitMask = embree_.intersect16(origins, directions, n, tMax, hits);
+            } else {
+                for (int i = 0; i < n; ++i) hitMask |= embree_.intersect(origins[i], directions[i], tMax, hits[i]) ? 1u << i : 0u;
+            }
+            localRays += static_cast<uint64_t>(n);
+            for (int i = 0; i < n; ++i) {
+                if (!((hitMask >> i) & 1u)) continue;
+                const uint32_t p = pathOf[i];
+                const LightRay& ray = emitted[i];
+                SurfaceHit& hit = hits[i];
+                glm::vec3 flux = ray.flux;
+                for (uint32_t b = 0;; ++b) {
+                    if (b == 0 && ray.range > 0.0f) {
+                        // The range window the client applies to direct light applies to what reaches the
+                        // first bounce too; 1/d^2 is already in the solid-angle sampling.
+                        const float x = hit.distance / ray.range;
+                        const float window = glm::clamp(1.0f - x * x * x * x, 0.0f, 1.0f);
+                        flux *= window * window;
+                    }
+                    const glm::vec3 albedo = scene_.materials[hit.material].albedo;
+                    flux *= albedo;  // flux reflected at this hit, radiated as a cosine lobe
+                    if (!std::isfinite(flux.r + flux.g + flux.b)) {
+                        ++localLost;
+                        break;
+                    }
+                    if (glm::all(glm::lessThanEqual(flux, glm::vec3(0.0f)))) break;
+                    const size_t slot = static_cast<size_t>(p) * bounces + b;
+                    Light& vpl = slots[slot];
+                    vpl.id = vplId(lightIndex, static_cast<uint32_t>(slot));
+                    vpl.type = LightType::Vpl;
+                    vpl.position = hit.position + hit.geometricNormal * eps;
+                    vpl.direction = hit.normal;
+                    vpl.intensity = flux / kPi;
+                    bool rangeClamped = false;
+                    vpl.rangeMeters = vplRange(vpl.intensity, &rangeClamped);
+                    localClamped += rangeClamped;
+                    used[slot] = 1;
+                    if (b + 1 == bounces) break;
+                    // Cosine-weighted continuation: the diffuse BRDF's cosine cancels the pdf, so the
+                    // path weight is just the albedo, already applied above.
+                    const int dim = firstBounceDimension + 2 * static_cast<int>(b);
+                    const float u1 = static_cast<float>(rotatedHalton(dim, p, seed));
+                    const float u2 = static_cast<float>(rotatedHalton(dim + 1, p, seed));
+                    const glm::vec3 dir = aroundAxis(hit.normal, std::sqrt(1.0f - u1), 2.0f * kPi * u2);
+                    if (glm::dot(dir, hit.geometricNormal) <= 0.0f) break;
+                    const glm::vec3 origin = hit.position + hit.geometricNormal * eps;
+                    ++localRays;
+                    if (!embree_.intersect(origin, dir, tMax, hit)) break;
                 }
-                const glm::vec3 albedo = scene_.materials[hit.material].albedo;
-                flux *= albedo;  // flux reflected at this hit, radiated as a cosine lobe
-                if (!std::isfinite(flux.r + flux.g + flux.b)) {
-                    ++localLost;
-                    break;
-                }
-                if (glm::all(glm::lessThanEqual(flux, glm::vec3(0.0f)))) break;
-                const size_t slot = static_cast<size_t>(p) * bounces + b;
-                Light& vpl = slots[slot];
-                vpl.id = vplId(lightIndex, static_cast<uint32_t>(slot));
-                vpl.type = LightType::Vpl;
-                vpl.position = hit.position + hit.geometricNormal * eps;
-                vpl.direction = hit.normal;
-                vpl.intensity = flux / kPi;
-                bool rangeClamped = false;
-                vpl.rangeMeters = vplRange(vpl.intensity, &rangeClamped);
-                localClamped += rangeClamped;
-                used[slot] = 1;
-                if (b + 1 == bounces) break;
-                // Cosine-weighted continuation: the diffuse BRDF's cosine cancels the pdf, so the
-                // path weight is just the albedo, already applied above.
-                const int dim = firstBounceDimension + 2 * static_cast<int>(b);
-                const float u1 = static_cast<float>(rotatedHalton(dim, p, seed));
-                const float u2 = static_cast<float>(rotatedHalton(dim + 1, p, seed));
-                dir = aroundAxis(hit.normal, std::sqrt(1.0f - u1), 2.0f * kPi * u2);
-                if (glm::dot(dir, hit.geometricNormal) <= 0.0f) break;
-                origin = hit.position + hit.geometricNormal * eps;
             }
         }
         rays += localRays;
         clamped += localClamped;
         lost += localLost;
-    });
+    };
+    // A small light (the atrium's wisp: 182 paths, 0.1 ms) runs on the calling thread. Split over
+    // TBB's workers it waits for the slowest of them, and on a shared machine one that has just been
+    // woken or preempted costs a scheduler quantum: lightwire-server's ticks took 3-13 ms for it.
+    if (paths < kMinPathsForParallel) {
+        tracePackets(tbb::blocked_range<uint32_t>(0, packets));
+    } else {
+        tbb::parallel_for(tbb::blocked_range<uint32_t>(0, packets, 4), tracePackets);
+    }
 
     std::vector<Light> out;
     out.reserve(slots.size());
@@ -254,9 +329,13 @@ std::vector<Light> InstantRadiosity::solveLight(uint32_t lightIndex, const Light
     const uint32_t paths = lightIndex + 1 < paths_.size() ? paths_[lightIndex] : 0;
     if (paths == 0) return {};
     const float range = light.isLocal() ? light.rangeMeters : 0.0f;
-    return tracePaths(lightIndex, paths, 2, [&](uint32_t p, uint64_t seed) -> std::optional<LightRay> {
-        auto ray = sampleLight(light, paths, static_cast<float>(rotatedHalton(0, p, seed)), static_cast<float>(rotatedHalton(1, p, seed)),
-                               scene_.bounds);
+    const Footprint f = light.type == LightType::Directional ? footprint(light, scene_.bounds) : Footprint{};
+    const PathSamples& ps = samples_[lightIndex];
+    // A packet of 16 spans 16/paths of the light's emission: with few paths its rays diverge and the
+    // packet kernel costs more than single rays (the atrium's 118-path wisp: radiosity_bench).
+    const uint32_t* order = paths >= kMinPathsForPackets ? ps.order.data() : nullptr;
+    return tracePaths(lightIndex, paths, order, 2, [&](uint32_t p) -> std::optional<LightRay> {
+        auto ray = sampleLight(light, paths, ps.u[p].x, ps.u[p].y, f);
         if (ray) ray->range = range;
         return ray;
     }, stats);
@@ -269,7 +348,9 @@ std::vector<Light> InstantRadiosity::solveEmissive(VplStats* stats) const {
     const float eps = embree_.rayEpsilon();
     // Sample triangles by area * emission (one dimension, its remainder picks the side), a uniform
     // point on the triangle and a cosine direction: each path then carries the same flux.
-    return tracePaths(lightIndex, paths, 5, [&](uint32_t p, uint64_t seed) -> std::optional<LightRay> {
+    const uint64_t seed = lightIndex;
+    // Sampled triangles are scattered over the scene: no coherent order, single rays.
+    return tracePaths(lightIndex, paths, nullptr, 5, [&](uint32_t p) -> std::optional<LightRay> {
         const float u = static_cast<float>(rotatedHalton(0, p, seed));
         const size_t k = std::min<size_t>(std::lower_bound(emitterCdf_.begin(), emitterCdf_.end(), u) - emitterCdf_.begin(), emitters_.size() - 1);
         const float lo = k ? emitterCdf_[k - 1] : 0.0f;
@@ -302,13 +383,14 @@ std::vector<Light> InstantRadiosity::rescaled(const std::vector<Light>& vpls, co
 }
 
 std::vector<Light> InstantRadiosity::solve(const std::vector<Light>& lights, VplStats* stats) const {
+    std::vector<std::vector<Light>> perLight;
+    perLight.reserve(lights.size() + 1);
+    size_t total = 0;
+    for (uint32_t i = 0; i < lights.size(); ++i) total += perLight.emplace_back(solveLight(i, lights[i], stats)).size();
+    total += perLight.emplace_back(solveEmissive(stats)).size();
     std::vector<Light> all;
-    for (uint32_t i = 0; i < lights.size(); ++i) {
-        auto vpls = solveLight(i, lights[i], stats);
-        all.insert(all.end(), vpls.begin(), vpls.end());
-    }
-    auto emissive = solveEmissive(stats);
-    all.insert(all.end(), emissive.begin(), emissive.end());
+    all.reserve(total);
+    for (const auto& v : perLight) all.insert(all.end(), v.begin(), v.end());
     return all;
 }
 

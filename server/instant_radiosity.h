@@ -60,8 +60,15 @@ private:
     struct Emitter {
         uint32_t mesh, triangle;
     };
+    // The emission samples of one primary light and the order its paths are traced in.
+    struct PathSamples {
+        std::vector<glm::vec2> u;     // dimensions 0 and 1 of each path's sequence
+        std::vector<uint32_t> order;  // paths sorted so that neighbours are coherent rays
+    };
+    // `order`: the paths' trace order, traced in packets; nullptr: 0, 1, ..., as single rays.
     template <class Emit>
-    std::vector<Light> tracePaths(uint32_t lightIndex, uint32_t paths, int firstBounceDimension, Emit&& emit, VplStats* stats) const;
+    std::vector<Light> tracePaths(uint32_t lightIndex, uint32_t paths, const uint32_t* order, int firstBounceDimension, Emit&& emit,
+                                  VplStats* stats) const;
     float vplRange(const glm::vec3& intensity, bool* clamped) const;
 
     const Scene& scene_;
@@ -70,6 +77,7 @@ private:
     // Per primary light, then one entry for all emissive surfaces; fixed at construction so ids
     // stay stable.
     std::vector<uint32_t> paths_;
+    std::vector<PathSamples> samples_;  // per primary light
     float surfaceArea_ = 0.0f;
     std::vector<Emitter> emitters_;
     std::vector<float> emitterCdf_;  // by emitted flux

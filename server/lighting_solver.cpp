@@ -46,7 +46,13 @@ std::vector<Light> LightingSolver::update(double seconds, TickStats& stats) {
     if (!solvedOnce_) vpls_.back() = radiosity_.solveEmissive(&stats.vpl);  // emission is static
     primaries_ = now;
     solvedOnce_ = true;
-    std::vector<Light> all = primaries_;
+    // One allocation for the whole set: growing it light by light copied the 16k-VPL atrium about
+    // twice over per tick (radiosity_bench tick/atrium).
+    size_t total = primaries_.size();
+    for (const auto& v : vpls_) total += v.size();
+    std::vector<Light> all;
+    all.reserve(total);
+    all.insert(all.end(), primaries_.begin(), primaries_.end());
     for (const auto& v : vpls_) all.insert(all.end(), v.begin(), v.end());
     stats.vplCount = static_cast<uint32_t>(all.size() - primaries_.size());
     return all;

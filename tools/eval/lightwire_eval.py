@@ -119,6 +119,10 @@ class Runner:
         a = self.args
         flags = ["--client-model", "--max-bounces", str(bounces + 1)] if mode == "client-model" else ["--pixel-centers", "--max-bounces", "16"]
         spp = a.ref_spp or self.default_spp.get(scene, 1024)
+        if mode == "full":
+            # Error against the full image is dominated by what the client leaves out (shadows of the
+            # primary lights, further bounces), orders of magnitude above this reference's noise.
+            spp = max(64, spp // 4)
         key = hashlib.sha256()
         for p in (self.build / "lightwire-reference", self.scene_file(scene), self.scene_file(scene).with_suffix(".bin"),
                   self.scene_file(scene).with_name(f"{scene}.lightwire.json")):
@@ -141,7 +145,9 @@ class Runner:
         return (a_img + b_img) / 2, rel_mse(a_img, b_img) / 4
 
     def client_run(self, scene, vpls, threshold, bounces):
-        """The real binaries: server solve time from its log, client frame time from its report."""
+        """The real binaries: server solve time from its log, client frame time from its report. The
+        server does not tick (--tick-hz 0): its lights stay as at time 0, where the references are,
+        while the client renders (the atrium's wisp would otherwise orbit on during the frames)."""
         a = self.args
         tag = f"{scene}-v{vpls}-t{threshold:g}-b{bounces}"
         port_file, log_file = self.work / f"{tag}.port", self.work / f"{tag}.server.log"
@@ -149,7 +155,7 @@ class Runner:
         with open(log_file, "w") as log:
             server = subprocess.Popen([self.exe("lightwire-server"), "--scene", str(self.scene_file(scene)), "--port", "0",
                                        "--port-file", str(port_file), "--vpls", str(vpls), "--vpl-range-threshold", str(threshold),
-                                       "--bounces", str(bounces), "--log-level", "info"], stdout=log, stderr=subprocess.STDOUT)
+                                       "--bounces", str(bounces), "--tick-hz", "0", "--log-level", "info"], stdout=log, stderr=subprocess.STDOUT)
         try:
             deadline = time.monotonic() + 120
             while not (port_file.exists() and port_file.read_text().strip()):
@@ -172,6 +178,8 @@ class Runner:
                 server.kill()
         text = log_file.read_text()
         m = re.search(r"instant radiosity: (\d+) VPLs from \d+ lights .*?, (\d+) rays in ([\d.]+) ms", text)
+        # One frame: the first with a new light set pays for cluster assignment and upload, as every
+        # frame after a light change does; later frames of an unchanged set skip them.
         f = re.search(r"([\d.]+) ms per frame", res.stdout)
         if not m or not f:
             raise RuntimeError(f"cannot read timings from {log_file} / the client's report")
@@ -265,7 +273,7 @@ def main():
     ap.add_argument("--quick", action="store_true", help="small images and reference sample counts, every VPL budget, one point per other setting (minutes)")
     ap.add_argument("--width", type=int)
     ap.add_argument("--height", type=int)
-    ap.add_argument("--ref-spp", type=int, help="reference samples per pixel (two halves of different seeds)")
+    ap.add_argument("--ref-spp", type=int, help="client-model reference samples per pixel, two halves of different seeds (the full one gets a quarter)")
     ap.add_argument("--bounces", type=int, default=1, help="VPL bounces (the client-model reference uses bounces + 1)")
     ap.add_argument("--vpls", type=number_list(int), help="VPL budgets swept at range threshold 0.05 (default 64,256,1024,4096,16384)")
     ap.add_argument("--thresholds", type=number_list(float), help="VPL range thresholds swept at --threshold-vpls")
@@ -277,7 +285,7 @@ def main():
     args.height = args.height or (96 if args.quick else 192)
     # The Cornell box is lit by a narrow spot, so its indirect light is found by few gather paths
     # and needs more samples than the atrium for the same noise.
-    default_spp = {"cornell": 1024 if args.quick else 4096, "atrium": 512 if args.quick else 1024}
+    default_spp = {"cornell": 8192 if args.quick else 16384, "atrium": 1024 if args.quick else 2048}
     vpl_list = args.vpls or (QUICK_VPLS if args.quick else FULL_VPLS)
     thresholds = args.thresholds or (QUICK_THRESHOLDS if args.quick else FULL_THRESHOLDS)
     threshold_vpls = args.threshold_vpls or (QUICK_THRESHOLD_VPLS if args.quick else THRESHOLD_VPLS)
