@@ -272,9 +272,10 @@ bool serializeDeltaId(Stream& stream, uint32_t& id, bool first, uint32_t previou
     return true;
 }
 
-// Compact layout: the gap after "previous + 1" in a 2-bit class of 3, 6 or 12 bits, or a varint.
-uint32_t gapClass(uint64_t gap) { return gap < 8u ? 0u : gap < 64u ? 1u : gap < 4096u ? 2u : 3u; }
-constexpr int kGapClassBits[3] = {3, 6, 12};
+// Compact layout: the gap after "previous + 1" in a 2-bit class of 1, 4 or 12 bits, or a varint.
+// Most gaps are one or two paths that missed (gap 0 or 1); a jump to the next light's ids is large.
+uint32_t gapClass(uint64_t gap) { return gap < 2u ? 0u : gap < 16u ? 1u : gap < 4096u ? 2u : 3u; }
+constexpr int kGapClassBits[3] = {1, 4, 12};
 
 template <class Stream>
 bool serializeCompactDeltaId(Stream& stream, uint32_t& id, bool first, uint32_t previous) {
@@ -307,6 +308,22 @@ bool serializeCompactDeltaId(Stream& stream, uint32_t& id, bool first, uint32_t 
     return true;
 }
 
+// The fields of the short mask form, in its bit order: position delta, direction, intensity, range.
+constexpr uint32_t kCommonDeltaFields = FieldPositionDelta | FieldDirection | FieldIntensity | FieldRange;
+constexpr uint32_t kCommonFieldOrder[4] = {FieldPositionDelta, FieldDirection, FieldIntensity, FieldRange};
+uint32_t commonBitsOf(uint32_t mask) {
+    uint32_t bits = 0;
+    for (uint32_t i = 0; i < 4; ++i)
+        if (mask & kCommonFieldOrder[i]) bits |= 1u << i;
+    return bits;
+}
+uint32_t maskOfCommonBits(uint32_t bits) {
+    uint32_t mask = 0;
+    for (uint32_t i = 0; i < 4; ++i)
+        if (bits & (1u << i)) mask |= kCommonFieldOrder[i];
+    return mask;
+}
+
 // The shape of a delta in the compact layout: its mask and which fields are code changes.
 struct DeltaShape {
     uint32_t mask = 0;
@@ -314,20 +331,81 @@ struct DeltaShape {
     bool operator==(const DeltaShape&) const = default;
 };
 
+// What the compact layout remembers from the deltas before, within one update (or part): the two
+// most recent distinct shapes and position deltas, most recent first. A light moving parallel to a
+// surface moves its VPLs on that surface by the very same code delta (the hit points translate with
+// it); those VPLs and the ones it moves otherwise interleave in id order, so the last two cover both.
+struct CompactState {
+    std::array<DeltaShape, 2> shapes{};  // the two most recent distinct shapes, most recent first
+    uint32_t shapeCount = 0;
+    std::array<PositionCodeDelta, 2> recent{};
+    uint32_t recentCount = 0;
+    void remember(const PositionCodeDelta& d, uint32_t hitIndex) {
+        if (hitIndex < recentCount) {
+            if (hitIndex == 1) std::swap(recent[0], recent[1]);
+            return;
+        }
+        recent[1] = recent[0];
+        recent[0] = d;
+        recentCount = std::min<uint32_t>(recentCount + 1, 2);
+    }
+};
+
 template <class Stream>
-bool serializeDelta(Stream& stream, LightDelta& delta, bool first, uint32_t previousId, DeltaShape& previousShape, bool compact,
+bool serializeCompactPositionDelta(Stream& stream, PositionCodeDelta& delta, CompactState& state) {
+    uint32_t index = 0;
+    while (index < state.recentCount && !(state.recent[index] == delta)) ++index;
+    bool recent = index < state.recentCount;
+    LW_SERIALIZE_CHECK(stream.serializeBool(recent));
+    if (recent) {
+        LW_SERIALIZE_CHECK(stream.serializeBits(index, 1));
+        if (index >= state.recentCount) return false;
+        if constexpr (Stream::isReading) delta = state.recent[index];
+    } else {
+        LW_SERIALIZE_CHECK(serializeCodeDeltas(stream, delta));
+        if constexpr (Stream::isReading) {
+            for (uint32_t i = 0; i < state.recentCount; ++i)
+                if (state.recent[i] == delta) return false;  // must have been sent as a repeat: one encoding
+        }
+        index = state.recentCount;  // a miss
+    }
+    state.remember(delta, recent ? index : 2);
+    return true;
+}
+
+template <class Stream>
+bool serializeDelta(Stream& stream, LightDelta& delta, bool first, uint32_t previousId, CompactState& state, bool compact,
                     const QuantizationContext& ctx) {
     DeltaShape shape{delta.mask, delta.codeDeltas};
     if (compact) {
         LW_SERIALIZE_CHECK(serializeCompactDeltaId(stream, delta.id, first, previousId));
-        bool repeat = !first && shape == previousShape;
-        LW_SERIALIZE_CHECK(stream.serializeBool(repeat));
-        if (repeat && first) return false;
-        if (repeat) {
-            shape = previousShape;
+        // "1" and 1 bit: one of the last two shapes (0: the most recent); "0": a new shape follows.
+        const bool isLast = state.shapeCount > 0 && shape == state.shapes[0];
+        const bool isSecond = !isLast && state.shapeCount > 1 && shape == state.shapes[1];
+        bool known = isLast || isSecond;
+        LW_SERIALIZE_CHECK(stream.serializeBool(known));
+        bool second = isSecond;
+        if (known) LW_SERIALIZE_CHECK(stream.serializeBool(second));
+        if (known) {
+            const uint32_t index = second ? 1 : 0;
+            if (index >= state.shapeCount) return false;
+            shape = state.shapes[index];
+            if (index == 1) std::swap(state.shapes[0], state.shapes[1]);
         } else {
-            LW_SERIALIZE_CHECK(stream.serializeBits(shape.mask, 8));
+            // A moving light's deltas use only these four fields: 1 + 4 bits instead of 1 + 8.
+            bool common = shape.mask != 0 && (shape.mask & ~kCommonDeltaFields) == 0;
+            LW_SERIALIZE_CHECK(stream.serializeBool(common));
+            if (common) {
+                uint32_t bits = commonBitsOf(shape.mask);
+                LW_SERIALIZE_CHECK(stream.serializeBits(bits, 4));
+                if constexpr (Stream::isReading) shape.mask = maskOfCommonBits(bits);
+            } else {
+                LW_SERIALIZE_CHECK(stream.serializeBits(shape.mask, 8));
+            }
             if (!isValidMask(shape.mask)) return false;
+            // One encoding per shape: a non-empty mask the short form holds must use it.
+            const bool fitsCommon = shape.mask != 0 && (shape.mask & ~kCommonDeltaFields) == 0;
+            if (fitsCommon != common) return false;
             if constexpr (Stream::isWriting) {
                 if ((shape.codeDeltas & ~(shape.mask & kCodeDeltaFields)) != 0) return false;  // caller bug
             }
@@ -337,7 +415,14 @@ bool serializeDelta(Stream& stream, LightDelta& delta, bool first, uint32_t prev
                 LW_SERIALIZE_CHECK(stream.serializeBool(asDelta));
                 if constexpr (Stream::isReading) shape.codeDeltas = asDelta ? (shape.codeDeltas | field) : (shape.codeDeltas & ~field);
             }
-            if constexpr (Stream::isReading) shape.codeDeltas &= shape.mask;
+            if constexpr (Stream::isReading) {
+                shape.codeDeltas &= shape.mask;
+                for (uint32_t i = 0; i < state.shapeCount; ++i)
+                    if (state.shapes[i] == shape) return false;  // must have been sent as a repeat: one encoding
+            }
+            state.shapes[1] = state.shapes[0];
+            state.shapes[0] = shape;
+            state.shapeCount = std::min<uint32_t>(state.shapeCount + 1, 2);
         }
     } else {
         if (delta.codeDeltas != 0) return false;  // code changes exist only in the compact layout
@@ -345,7 +430,6 @@ bool serializeDelta(Stream& stream, LightDelta& delta, bool first, uint32_t prev
         LW_SERIALIZE_CHECK(stream.serializeBits(shape.mask, 8));
         if (!isValidMask(shape.mask)) return false;
     }
-    previousShape = shape;
     const uint32_t mask = shape.mask;
     if constexpr (Stream::isReading) {
         delta.mask = static_cast<uint8_t>(mask);
@@ -354,7 +438,14 @@ bool serializeDelta(Stream& stream, LightDelta& delta, bool first, uint32_t prev
         delta.value.id = delta.id;
     }
     LW_SERIALIZE_CHECK(serializeLightFields(stream, mask, shape.codeDeltas, delta, ctx));
-    if (mask & FieldPositionDelta) {
+    if ((mask & FieldPositionDelta) && compact) {
+        if constexpr (Stream::isReading) {
+            LW_SERIALIZE_CHECK(serializeCompactPositionDelta(stream, delta.positionDelta, state));
+        } else {
+            PositionCodeDelta copy = delta.positionDelta;
+            LW_SERIALIZE_CHECK(serializeCompactPositionDelta(stream, copy, state));
+        }
+    } else if (mask & FieldPositionDelta) {
         if constexpr (Stream::isReading) {
             LW_SERIALIZE_CHECK(serializePositionDelta(stream, delta.positionDelta));
         } else {
@@ -383,9 +474,9 @@ bool LightUpdate::serialize(Stream& stream, const QuantizationContext& ctx) {
         deltas.clear();
         deltas.resize(static_cast<size_t>(count));
         uint32_t previous = 0;
-        DeltaShape shape;
+        CompactState state;
         for (size_t i = 0; i < deltas.size(); ++i) {
-            LW_SERIALIZE_CHECK(serializeDelta(stream, deltas[i], i == 0, previous, shape, compact, ctx));
+            LW_SERIALIZE_CHECK(serializeDelta(stream, deltas[i], i == 0, previous, state, compact, ctx));
             previous = deltas[i].id;
         }
     } else {
@@ -401,11 +492,11 @@ bool LightUpdate::serialize(Stream& stream, const QuantizationContext& ctx) {
             std::sort(order.begin(), order.end(), byId);
         }
         uint32_t previous = 0;
-        DeltaShape shape;
+        CompactState state;
         for (size_t i = 0; i < deltas.size(); ++i) {
             LightDelta& delta = deltas[sorted ? i : order[i]];
             if (delta.value.id != delta.id) return false;  // the documented invariant; catches stale copies
-            LW_SERIALIZE_CHECK(serializeDelta(stream, delta, i == 0, previous, shape, compact, ctx));
+            LW_SERIALIZE_CHECK(serializeDelta(stream, delta, i == 0, previous, state, compact, ctx));
             previous = delta.id;
         }
     }
@@ -422,9 +513,9 @@ bool LightUpdatePart::serialize(Stream& stream, const QuantizationContext& ctx) 
     return update.serialize(stream, ctx);
 }
 
-size_t safeDeltasPerPart() {
+size_t safeDeltasPerPart(bool compact) {
     // 200 bits cover the part and update headers (4 varints of 64 bits at most are 320: keep margin).
-    return (size_t{kMaxFrameBytes} * 8 - 512) / kMaxLightDeltaBits;
+    return (size_t{kMaxFrameBytes} * 8 - 512) / static_cast<size_t>(compact ? kMaxCompactLightDeltaBits : kMaxLightDeltaBits);
 }
 
 std::vector<LightUpdatePart> splitUpdate(LightUpdate update, size_t maxDeltasPerPart) {

@@ -177,14 +177,21 @@ PositionCode applyPositionCodeDelta(PositionCode from, const PositionCodeDelta& 
 int positionDeltaBits(const PositionCodeDelta& delta);  // on the wire
 
 // The compact layout (LightUpdate::compact, kCapabilityFieldDeltas) differs from the one above in
-// three places; the field codes and their bounds are the same, so nothing is lost:
+// the four places below; the field codes and their bounds are the same, so nothing is lost. Each
+// update (and each part) starts with nothing remembered.
 //   id    first a varint; then 1 bit "previous + 1", else a 2-bit class c and (id - previous - 2) in
-//         3, 6 or 12 bits for c = 0, 1, 2, or a varint for c = 3 (the smallest class that holds it).
+//         1, 4 or 12 bits for c = 0, 1, 2, or a varint for c = 3 (the smallest class that holds it).
 //         A light's VPLs have consecutive ids with gaps where a path missed or nothing changed.
-//   mask  1 bit "same shape as the previous delta" (never on the first), else the 8 mask bits, then
-//         for each of direction, intensity, range in the mask 1 bit "sent as a change of its code".
-//         The VPLs of one moving light mostly change the same fields.
-//   code changes, each in the position delta's per-value class code (2 + 4..16 bits):
+//   shape (the mask and which fields are code changes): 1 bit "one of the last two shapes of this
+//         update", then 1 bit which (most recent first); else 0, then 1 bit "short form" and 4 bits
+//         (position delta, direction, intensity, range) when the mask holds only those, else the 8
+//         mask bits, then for each of direction, intensity, range in the mask 1 bit "sent as a
+//         change of its code". A repeat must be sent as one, and a mask the short form holds in it:
+//         one encoding each. The VPLs of one moving light mostly change the same few fields.
+//   position delta  1 bit "one of the last two of this update", then 1 bit which (most recent
+//         first), else 0 and the delta as in the base layout (never one of those two).
+//   code changes, each in the position delta's per-value class code (2 + 4..16 bits), in the field's
+//   place, in order:
 //     direction  u, v: new - old octahedral code (each in [0, octMaxCode(12)]);
 //     intensity  r, g, b: new - old RGB9E5 mantissa, the exponent unchanged (else it is sent whole);
 //     range      new - old 16-bit range code modulo 2^16.
@@ -214,6 +221,10 @@ struct LightDelta {
 // large snapshot can fit (kMaxFrameBytes * 8 - 200) / kMaxLightDeltaBits deltas in one frame safely.
 // (FieldPositionDelta, at most 54 bits, replaces the 48-bit position: the bound grows by 6 bits.)
 constexpr int kMaxLightDeltaBits = 1 + 40 + 8 + 2 + 54 + 24 + 32 + 16 + 28;
+// The compact layout's worst case: id 3 + 40, a new long-form shape 2 + 8 + 3, type, a new position
+// delta 1 + 54, and code changes of 2 x 18, 3 x 18 and 18 bits (a writer may send them even where
+// whole values are shorter), cone 28.
+constexpr int kMaxCompactLightDeltaBits = 43 + 13 + 2 + 55 + 36 + 54 + 18 + 28;
 // A reader rejects a count above this, or above what the remaining bits could hold, before allocating.
 constexpr uint64_t kMaxDeltasPerUpdate = 1u << 20;
 
@@ -259,8 +270,9 @@ inline MessageType frameTypeOf(const LightUpdatePart& m) {
 
 // Splits `update` into parts of at most `maxDeltasPerPart` deltas each (sorted by id first).
 std::vector<LightUpdatePart> splitUpdate(LightUpdate update, size_t maxDeltasPerPart);
-// Deltas per part that always fit kMaxFrameBytes, whatever the fields (kMaxLightDeltaBits per delta).
-size_t safeDeltasPerPart();
+// Deltas per part that always fit kMaxFrameBytes, whatever the fields (kMaxLightDeltaBits per delta,
+// or kMaxCompactLightDeltaBits in the compact layout).
+size_t safeDeltasPerPart(bool compact = false);
 
 // The light after applying `delta`: only the masked fields change; FieldRemoved changes nothing (the
 // caller erases the light). Result id is delta.id. FieldPositionDelta needs the bounds the position

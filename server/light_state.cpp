@@ -11,7 +11,13 @@ namespace {
 constexpr uint8_t kFieldBits[] = {protocol::FieldType, protocol::FieldPosition, protocol::FieldDirection,
                                   protocol::FieldIntensity, protocol::FieldRange, protocol::FieldCone};
 constexpr int kPositionField = 1;
+constexpr int kDirectionField = 2;
+constexpr int kIntensityField = 3;
+constexpr int kRangeField = 4;
 constexpr int kAbsolutePositionBits = 48;
+constexpr int kAbsoluteDirectionBits = 2 * protocol::kDirectionBitsPerAxis;
+constexpr int kAbsoluteIntensityBits = 32;
+constexpr int kAbsoluteRangeBits = 16;
 // A handful of distinct (base version, encoding) pairs are live at once: clients that keep up sit
 // one version behind; a few slow ones further. More than this and the oldest entry goes.
 constexpr size_t kMaxCachedUpdates = 16;
@@ -20,7 +26,7 @@ constexpr size_t kMaxCachedUpdates = 16;
 
 UpdateEncoding encodingFor(uint32_t capabilities) {
     return {(capabilities & protocol::kCapabilityPositionDelta) != 0, (capabilities & protocol::kCapabilityMultipart) != 0,
-            (capabilities & protocol::kCapabilityZstd) != 0};
+            (capabilities & protocol::kCapabilityZstd) != 0, (capabilities & protocol::kCapabilityFieldDeltas) != 0};
 }
 
 size_t LightState::replace(const std::vector<Light>& lights) {
@@ -39,7 +45,7 @@ size_t LightState::replace(const std::vector<Light>& lights) {
             e.fieldVersion.fill(next);
             e.createdVersion = e.changedVersion = next;
             e.positionCode = protocol::encodePosition(q.position, bounds);
-            e.previousPositionVersion = kNoVersion;
+            e.previousPositionVersion = e.previousDirectionVersion = e.previousIntensityVersion = e.previousRangeVersion = kNoVersion;
             e.removed = false;
             ++liveCount_;
             ++changes;
@@ -54,6 +60,22 @@ size_t LightState::replace(const std::vector<Light>& lights) {
             e.previousPositionCode = e.positionCode;
             e.previousPositionVersion = exact ? e.fieldVersion[kPositionField] : kNoVersion;
             e.positionCode = protocol::encodePosition(q.position, bounds);
+        }
+        // e.light holds decoded values, so these are the codes the client re-derives from what it holds.
+        if (mask & protocol::FieldDirection) {
+            e.previousDirectionCode = protocol::encodeOctahedral(e.light.direction, protocol::kDirectionBitsPerAxis);
+            e.previousDirectionVersion = e.fieldVersion[kDirectionField];
+        }
+        if (mask & protocol::FieldIntensity) {
+            e.previousIntensityCode = protocol::encodeRgb9e5(e.light.intensity);
+            e.previousIntensityVersion = e.fieldVersion[kIntensityField];
+        }
+        if (mask & protocol::FieldRange) {
+            e.previousRangeCode = protocol::encodeRange(e.light.rangeMeters);
+            // decodeRange goes through libm's exp: offer a code change only where the round trip is
+            // exact here, so a receiver's one-ulp-different exp still lands on the same code.
+            const bool exact = protocol::encodeRange(protocol::decodeRange(e.previousRangeCode)) == e.previousRangeCode;
+            e.previousRangeVersion = exact ? e.fieldVersion[kRangeField] : kNoVersion;
         }
         for (int f = 0; f < kFieldCount; ++f)
             if (mask & kFieldBits[f]) e.fieldVersion[f] = next;
@@ -73,7 +95,7 @@ size_t LightState::replace(const std::vector<Light>& lights) {
     return changes;
 }
 
-protocol::LightDelta LightState::deltaFor(uint32_t id, const Entry& e, uint64_t baseVersion, bool positionDelta) const {
+protocol::LightDelta LightState::deltaFor(uint32_t id, const Entry& e, uint64_t baseVersion, bool positionDelta, bool fieldDeltas) const {
     protocol::LightDelta d;
     d.id = id;
     d.value = e.light;
@@ -94,11 +116,50 @@ protocol::LightDelta LightState::deltaFor(uint32_t id, const Entry& e, uint64_t 
             d.positionDelta = delta;
         }
     }
+    if (!fieldDeltas) return d;
+    // Code changes (compact layout) where the client holds the previous code and the change is shorter.
+    if ((d.mask & protocol::FieldDirection) && e.previousDirectionVersion != kNoVersion && baseVersion >= e.previousDirectionVersion) {
+        const protocol::OctCode to = protocol::encodeOctahedral(e.light.direction, protocol::kDirectionBitsPerAxis);
+        const protocol::DirectionCodeDelta change{static_cast<int16_t>(static_cast<int32_t>(to.u) - static_cast<int32_t>(e.previousDirectionCode.u)),
+                                                  static_cast<int16_t>(static_cast<int32_t>(to.v) - static_cast<int32_t>(e.previousDirectionCode.v))};
+        // The receiver ends on decode(to): offer the change only where that is the value held here.
+        const bool exact = protocol::decodeOctahedral(to, protocol::kDirectionBitsPerAxis) == e.light.direction;
+        if (exact && protocol::codeDeltaBits(change[0]) + protocol::codeDeltaBits(change[1]) < kAbsoluteDirectionBits) {
+            d.codeDeltas |= protocol::FieldDirection;
+            d.directionDelta = change;
+        }
+    }
+    if ((d.mask & protocol::FieldIntensity) && e.previousIntensityVersion != kNoVersion && baseVersion >= e.previousIntensityVersion) {
+        const uint32_t to = protocol::encodeRgb9e5(e.light.intensity), from = e.previousIntensityCode;
+        // Same shared exponent (only the mantissas moved), and decode(to) is the value held here.
+        if ((to >> 27) == (from >> 27) && protocol::decodeRgb9e5(to) == e.light.intensity) {
+            protocol::IntensityCodeDelta change{};
+            int bits = 0;
+            for (int c = 0; c < 3; ++c) {
+                change[static_cast<size_t>(c)] =
+                    static_cast<int16_t>(static_cast<int32_t>((to >> (9 * c)) & 0x1ffu) - static_cast<int32_t>((from >> (9 * c)) & 0x1ffu));
+                bits += protocol::codeDeltaBits(change[static_cast<size_t>(c)]);
+            }
+            if (bits < kAbsoluteIntensityBits) {
+                d.codeDeltas |= protocol::FieldIntensity;
+                d.intensityDelta = change;
+            }
+        }
+    }
+    if ((d.mask & protocol::FieldRange) && e.previousRangeVersion != kNoVersion && baseVersion >= e.previousRangeVersion) {
+        const uint16_t to = protocol::encodeRange(e.light.rangeMeters);
+        const auto change = static_cast<int16_t>(static_cast<uint16_t>(to - e.previousRangeCode));
+        if (protocol::decodeRange(to) == e.light.rangeMeters && protocol::codeDeltaBits(change) < kAbsoluteRangeBits) {
+            d.codeDeltas |= protocol::FieldRange;
+            d.rangeDelta = change;
+        }
+    }
     return d;
 }
 
-protocol::LightUpdate LightState::changesSince(uint64_t baseVersion, bool positionDelta) const {
+protocol::LightUpdate LightState::changesSince(uint64_t baseVersion, bool positionDelta, bool fieldDeltas) const {
     protocol::LightUpdate update;
+    update.compact = fieldDeltas;
     update.baseVersion = baseVersion;
     update.version = version_;
     for (const auto& [id, e] : entries_) {
@@ -112,12 +173,18 @@ protocol::LightUpdate LightState::changesSince(uint64_t baseVersion, bool positi
             update.deltas.push_back(d);
             continue;
         }
-        update.deltas.push_back(deltaFor(id, e, baseVersion, positionDelta));
+        update.deltas.push_back(deltaFor(id, e, baseVersion, positionDelta, fieldDeltas));
     }
     return update;
 }
 
 std::shared_ptr<const EncodedUpdate> LightState::encode(protocol::LightUpdate update, UpdateEncoding encoding) const {
+    // The layout is the client's choice; code changes exist only in the compact one.
+    update.compact = encoding.fieldDeltas;
+    if (!update.compact) {
+        for (const auto& d : update.deltas)
+            if (d.codeDeltas) return nullptr;
+    }
     auto out = std::make_shared<EncodedUpdate>();
     out->baseVersion = update.baseVersion;
     out->version = update.version;
@@ -134,7 +201,7 @@ std::shared_ptr<const EncodedUpdate> LightState::encode(protocol::LightUpdate up
     }
     // Over one frame (kMaxFrameBytes): parts, or nothing for a client that cannot take them.
     if (!encoding.multipart) return nullptr;
-    for (const auto& part : protocol::splitUpdate(std::move(update), protocol::safeDeltasPerPart())) {
+    for (const auto& part : protocol::splitUpdate(std::move(update), protocol::safeDeltasPerPart(encoding.fieldDeltas))) {
         std::vector<uint8_t> frame = protocol::encodeFrame(part, quantization_);
         if (frame.empty()) return nullptr;
         add(std::move(frame));
@@ -150,7 +217,7 @@ std::shared_ptr<const EncodedUpdate> LightState::encodedChangesSince(uint64_t ba
     const CacheKey key{baseVersion, encoding};
     for (const auto& [k, v] : cache_)
         if (k == key) return v;
-    auto encoded = encode(changesSince(baseVersion, encoding.positionDelta), encoding);
+    auto encoded = encode(changesSince(baseVersion, encoding.positionDelta, encoding.fieldDeltas), encoding);
     if (cache_.size() >= kMaxCachedUpdates) cache_.erase(cache_.begin());
     cache_.emplace_back(key, encoded);
     return encoded;
@@ -179,8 +246,9 @@ std::vector<uint32_t> LightState::mostImportant(size_t budget) const {
 }
 
 protocol::LightUpdate LightState::changesForSubset(uint64_t baseVersion, const std::vector<uint32_t>& held, const std::vector<uint32_t>& wanted,
-                                                   bool positionDelta) const {
+                                                   bool positionDelta, bool fieldDeltas) const {
     protocol::LightUpdate update;
+    update.compact = fieldDeltas;
     update.baseVersion = baseVersion;
     update.version = version_;
     // Both lists are sorted: one merge walk.
@@ -204,10 +272,10 @@ protocol::LightUpdate LightState::changesForSubset(uint64_t baseVersion, const s
         if (it == entries_.end() || it->second.removed) continue;  // mostImportant only returns live ids
         const Entry& e = it->second;
         if (!have) {
-            protocol::LightDelta d = deltaFor(id, e, 0, false);
+            protocol::LightDelta d = deltaFor(id, e, 0, false, false);
             update.deltas.push_back(d);
         } else if (e.changedVersion > baseVersion) {
-            update.deltas.push_back(deltaFor(id, e, baseVersion, positionDelta));
+            update.deltas.push_back(deltaFor(id, e, baseVersion, positionDelta, fieldDeltas));
         }
     }
     return update;

@@ -23,6 +23,7 @@ struct UpdateEncoding {
     bool positionDelta = false;  // kCapabilityPositionDelta
     bool multipart = false;      // kCapabilityMultipart
     bool zstd = false;           // kCapabilityZstd
+    bool fieldDeltas = false;    // kCapabilityFieldDeltas: the compact layout, with code changes
     bool operator==(const UpdateEncoding&) const = default;
 };
 UpdateEncoding encodingFor(uint32_t capabilities);
@@ -50,8 +51,10 @@ public:
 
     // What brings a client that acknowledged `baseVersion` up to version(); 0 means it has nothing
     // and gets a snapshot. The update's version is version(). With `positionDelta`, a moved light
-    // whose previous position the client holds gets FieldPositionDelta when that is shorter.
-    protocol::LightUpdate changesSince(uint64_t baseVersion, bool positionDelta = false) const;
+    // whose previous position the client holds gets FieldPositionDelta when that is shorter; with
+    // `fieldDeltas` the update is in the compact layout and a changed direction, intensity or range
+    // whose previous code the client holds goes as a code change when that is shorter.
+    protocol::LightUpdate changesSince(uint64_t baseVersion, bool positionDelta = false, bool fieldDeltas = false) const;
 
     // changesSince, encoded as frames (split into parts when it exceeds one frame and the client
     // can take parts); cached until the version advances. Null when the update cannot be sent to
@@ -67,7 +70,7 @@ public:
     // at version(): removals for held lights not wanted, full records for wanted lights not held,
     // changed fields for the rest.
     protocol::LightUpdate changesForSubset(uint64_t baseVersion, const std::vector<uint32_t>& held, const std::vector<uint32_t>& wanted,
-                                           bool positionDelta) const;
+                                           bool positionDelta, bool fieldDeltas = false) const;
     // Frames for an update (shared by both paths above).
     std::shared_ptr<const EncodedUpdate> encode(protocol::LightUpdate update, UpdateEncoding encoding) const;
 
@@ -91,9 +94,16 @@ private:
         protocol::PositionCode positionCode;
         protocol::PositionCode previousPositionCode;
         uint64_t previousPositionVersion = kNoVersion;
+        // The same for the fields a compact update sends as code changes (kCapabilityFieldDeltas).
+        protocol::OctCode previousDirectionCode;
+        uint32_t previousIntensityCode = 0;
+        uint16_t previousRangeCode = 0;
+        uint64_t previousDirectionVersion = kNoVersion;
+        uint64_t previousIntensityVersion = kNoVersion;
+        uint64_t previousRangeVersion = kNoVersion;
         bool removed = false;
     };
-    protocol::LightDelta deltaFor(uint32_t id, const Entry& e, uint64_t baseVersion, bool positionDelta) const;
+    protocol::LightDelta deltaFor(uint32_t id, const Entry& e, uint64_t baseVersion, bool positionDelta, bool fieldDeltas) const;
 
     protocol::QuantizationContext quantization_;
     std::map<uint32_t, Entry> entries_;

@@ -188,7 +188,7 @@ void Session::maybeSendUpdate() {
         // A small client gets the lights that matter most now; which those are may change each
         // version, so it is the one kind of client whose held set the session tracks (held_).
         sending_ = state_.mostImportant(lightBudget_);
-        update = state_.encode(state_.changesForSubset(ackedVersion_, held_, sending_, encoding_.positionDelta), encoding_);
+        update = state_.encode(state_.changesForSubset(ackedVersion_, held_, sending_, encoding_.positionDelta, encoding_.fieldDeltas), encoding_);
     } else {
         update = state_.encodedChangesSince(ackedVersion_, encoding_);
     }

@@ -13,3 +13,10 @@ target_link_libraries(net_image_error PRIVATE lightwire_es3 lightwire_server_cor
 target_compile_definitions(net_image_error PRIVATE LIGHTWIRE_SCENES_DIR="${LIGHTWIRE_SCENES_DIR}"
   LW_SERVER_BIN="$<TARGET_FILE:lightwire-server>" LW_CLIENT_BIN="$<TARGET_FILE:lightwire-client>")
 add_dependencies(net_image_error lightwire-scenes lightwire-server lightwire-client)
+
+# Server memory per client with the real binary (issue 4): N clients on a scene, and a slow client
+# falling behind while the lights move.
+add_executable(net_memory net_memory.cpp ${CMAKE_SOURCE_DIR}/tests/integration/process.cpp)
+target_link_libraries(net_memory PRIVATE lightwire_net_test_util lightwire_warnings)
+target_compile_definitions(net_memory PRIVATE LW_SERVER_BIN="$<TARGET_FILE:lightwire-server>")
+add_dependencies(net_memory lightwire-server lightwire-scenes)

@@ -1,8 +1,9 @@
 // net_bench: what light updates cost on the wire and on the server (issue 4, "Benchmarks").
 //   1. Bytes per changed VPL and bytes/s per client at 10 updates/s, for a static scene, one moving
 //      light (the atrium's orbiting 'wisp') and every light moving (each primary light given a small
-//      orbit), in the base encoding, with FieldPositionDelta, and with zstd, against a naive float32
-//      record per changed light.
+//      orbit), in the base encoding, with FieldPositionDelta, with zstd, and in the compact layout
+//      (kCapabilityFieldDeltas), against a naive float32 record per changed light; and where the bits
+//      of a changed light go.
 //   2. Server CPU per client per update with N lightweight clients on loopback at 10 Hz, and from it
 //      the clients one core serves (the shared solve is excluded: it is paid once, not per client).
 // Usage: net_bench [--vpls 4096] [--ticks 30] [--clients 1000] [--scene atrium]
@@ -10,6 +11,8 @@
 
 #include <chrono>
 #include <cstdio>
+#include <algorithm>
+#include <bit>
 #include <cstring>
 #include <string>
 
@@ -83,69 +86,98 @@ WireStats measureWire(const std::vector<std::vector<Light>>& ticks, const protoc
     return s;
 }
 
-// Where the bits of a changed light go, for position-delta clients: which fields its deltas carry and
-// the average bits of each part (id, mask, each field), so the per-VPL figure can be read.
+// Where the bits of a changed light go for clients that take everything (position deltas and the
+// compact layout): the average bits of each part of a delta, and the share of deltas with each field,
+// so the per-VPL figure can be read. The parts are counted as messages.h lays them out.
 void breakdownTable(const std::vector<std::vector<Light>>& ticks, const protocol::Bounds& bounds) {
-    LightState state(protocol::QuantizationContext{bounds});
+    using namespace protocol;
+    LightState state(QuantizationContext{bounds});
     state.replace(ticks[0]);
     uint64_t acked = state.version();
     size_t deltas = 0, updates = 0;
-    double idBits = 0, maskBits = 0, posBits = 0, otherBits = 0, headerBits = 0;
-    size_t withField[8] = {};
+    double idBits = 0, shapeBits = 0, posBits = 0, dirBits = 0, intensityBits = 0, rangeBits = 0, restBits = 0, frameBits = 0;
+    size_t withField[8] = {}, asCodeChange[8] = {};
     for (size_t i = 1; i < ticks.size(); ++i) {
         if (!state.replace(ticks[i])) continue;
-        const protocol::LightUpdate u = state.changesSince(acked, true);
+        const LightUpdate u = state.changesSince(acked, true, true);
         acked = state.version();
         ++updates;
-        const size_t total = protocol::measureBits(u, state.quantization());
-        headerBits += 8.0 * protocol::kFrameHeaderBytes;
+        const double total = static_cast<double>(measureBits(u, state.quantization()));
+        frameBits += 8.0 * kFrameHeaderBytes;
         double counted = 0;
         uint32_t previous = 0;
+        std::vector<uint16_t> shapes;  // the compact layout's two most recent shapes (mask, code changes)
+        std::vector<PositionCodeDelta> recent;  // the compact layout's two most recent moves
         for (size_t k = 0; k < u.deltas.size(); ++k) {
             const auto& d = u.deltas[k];
-            const double id = k == 0 ? protocol::varintBits(d.id) : d.id == previous + 1 ? 1 : 1 + protocol::varintBits(d.id - previous - 2);
+            const uint64_t gap = k == 0 ? 0 : d.id - previous - 2;
+            const double id = k == 0 ? varintBits(d.id) : d.id == previous + 1 ? 1 : gap < 2 ? 4 : gap < 16 ? 7 : gap < 4096 ? 15 : 3 + varintBits(gap);
+            const uint16_t key = static_cast<uint16_t>(d.mask | d.codeDeltas << 8);
+            const auto known = std::find(shapes.begin(), shapes.end(), key);
+            const bool common = d.mask != 0 && (d.mask & ~(FieldPositionDelta | kCodeDeltaFields)) == 0;
+            const double shape = known != shapes.end() ? 2 : (common ? 6 : 10) + std::popcount(static_cast<unsigned>(d.mask & kCodeDeltaFields));
+            if (known != shapes.end()) std::rotate(shapes.begin(), known, known + 1);
+            else shapes.insert(shapes.begin(), key);
+            if (shapes.size() > 2) shapes.pop_back();
             previous = d.id;
-            idBits += id;
-            maskBits += 8;
-            counted += id + 8;
-            for (int b = 0; b < 8; ++b)
+            double pos = (d.mask & FieldPosition) ? 48 : 0;
+            if (d.mask & FieldPositionDelta) {
+                const auto hit = std::find(recent.begin(), recent.end(), d.positionDelta);
+                pos = hit != recent.end() ? 2 : 1 + positionDeltaBits(d.positionDelta);
+                if (hit != recent.end()) std::rotate(recent.begin(), hit, hit + 1);
+                else recent.insert(recent.begin(), d.positionDelta);
+                if (recent.size() > 2) recent.pop_back();
+            }
+            const double dir = !(d.mask & FieldDirection) ? 0
+                               : (d.codeDeltas & FieldDirection) ? codeDeltaBits(d.directionDelta[0]) + codeDeltaBits(d.directionDelta[1])
+                                                                 : 24;
+            double in = 0;
+            if (d.mask & FieldIntensity) {
+                in = 32;
+                if (d.codeDeltas & FieldIntensity) in = codeDeltaBits(d.intensityDelta[0]) + codeDeltaBits(d.intensityDelta[1]) + codeDeltaBits(d.intensityDelta[2]);
+            }
+            const double range = !(d.mask & FieldRange) ? 0 : (d.codeDeltas & FieldRange) ? codeDeltaBits(d.rangeDelta) : 16;
+            idBits += id, shapeBits += shape, posBits += pos, dirBits += dir, intensityBits += in, rangeBits += range;
+            counted += id + shape + pos + dir + in + range;
+            for (int b = 0; b < 8; ++b) {
                 if (d.mask & (1 << b)) ++withField[b];
-            const double pos = (d.mask & protocol::FieldPositionDelta) ? protocol::positionDeltaBits(d.positionDelta)
-                               : (d.mask & protocol::FieldPosition)    ? 48
-                                                                        : 0;
-            posBits += pos;
-            counted += pos;
+                if (d.codeDeltas & (1 << b)) ++asCodeChange[b];
+            }
         }
         deltas += u.deltas.size();
-        // The rest of the measured bits: direction, intensity, range, type, cone, and the update header.
-        otherBits += static_cast<double>(total) - counted;
+        restBits += total - counted;  // type, cone, the update header, the final byte's padding
     }
     if (!deltas) return;
     const double n = static_cast<double>(deltas);
-    std::printf("  where the bits go (position deltas, per changed light): id %.2f, mask %.2f, position %.2f, other fields + "
-                "update header %.2f, frame header %.2f\n",
-                idBits / n, maskBits / n, posBits / n, otherBits / n, headerBits / n);
+    std::printf("  bits per changed light (position deltas + compact): id %.2f, shape %.2f, position %.2f, direction %.2f, intensity %.2f, "
+                "range %.2f, type/cone/update header %.2f, frame header %.2f\n",
+                idBits / n, shapeBits / n, posBits / n, dirBits / n, intensityBits / n, rangeBits / n, restBits / n, frameBits / n);
     const char* names[8] = {"type", "position", "direction", "intensity", "range", "cone", "position delta", "removed"};
     std::printf("  share of changed lights carrying:");
-    for (int b = 0; b < 8; ++b)
-        if (withField[b]) std::printf(" %s %.0f%%", names[b], 100.0 * static_cast<double>(withField[b]) / n);
+    for (int b = 0; b < 8; ++b) {
+        if (!withField[b]) continue;
+        std::printf(" %s %.0f%%", names[b], 100.0 * static_cast<double>(withField[b]) / n);
+        if (asCodeChange[b]) std::printf(" (%.0f%% as code change)", 100.0 * static_cast<double>(asCodeChange[b]) / n);
+    }
     std::printf("  (%zu updates)\n", updates);
 }
 
 void wireTable(const char* name, const std::vector<std::vector<Light>>& ticks, const protocol::Bounds& bounds, double hz) {
     const double seconds = static_cast<double>(ticks.size() - 1) / hz;
     std::printf("\n%s: %zu lights, %zu ticks at %.0f Hz\n", name, ticks[0].size(), ticks.size() - 1, hz);
-    std::printf("  %-26s %8s %12s %14s %14s %12s\n", "encoding", "updates", "changed/upd", "bytes/changed", "light B/s/client", "vs float32");
+    std::printf("  %-31s %8s %12s %14s %14s %12s\n", "encoding", "updates", "changed/upd", "bytes/changed", "light B/s/client", "vs float32");
     const struct {
         const char* label;
         UpdateEncoding enc;
-    } encodings[] = {{"base (absolute fields)", {false, true, false}},
-                     {"+ position deltas", {true, true, false}},
-                     {"+ position deltas + zstd", {true, true, true}}};
+    } encodings[] = {{"base (absolute fields)", {false, true, false, false}},
+                     {"+ position deltas", {true, true, false, false}},
+                     {"+ position deltas + zstd", {true, true, true, false}},
+                     {"+ position deltas + compact", {true, true, false, true}},
+                     {"+ pos. deltas + compact + zstd", {true, true, true, true}}};
     for (const auto& e : encodings) {
         const WireStats s = measureWire(ticks, bounds, e.enc);
         const double perChanged = s.changed ? static_cast<double>(s.bytes) / static_cast<double>(s.changed) : 0.0;
-        std::printf("  %-26s %8zu %12.1f %14.2f %14.0f %11.2fx\n", e.label, s.updates,
+        std::printf("  %-31s %8zu %12.1f %14.2f %14.0f %11.2fx\n", e.label, s.updates,
                     s.updates ? static_cast<double>(s.changed) / static_cast<double>(s.updates) : 0.0, perChanged,
                     static_cast<double>(s.bytes) / seconds, s.bytes ? static_cast<double>(s.naive) / static_cast<double>(s.bytes) : 0.0);
     }

@@ -169,16 +169,19 @@ struct NetClient::Impl {
                 log::info("connected to {} at {}:{}", w.serverName, options.host, options.port);
                 return true;
             }
-            case protocol::MessageType::LightUpdate: {
+            case protocol::MessageType::LightUpdate:
+            case protocol::MessageType::LightUpdateCompact: {
                 protocol::LightUpdate u;
-                if (state != LinkState::Streaming || partsTotal != 0 || !protocol::decode(frame, u, quantization))
+                if (state != LinkState::Streaming || partsTotal != 0 || !layoutAnnounced(frame.type) || !protocol::decode(frame, u, quantization))
                     return lost("malformed LightUpdate"), false;
                 countLightBytes(frame);
                 return applyAndAck(u);
             }
-            case protocol::MessageType::LightUpdatePart: {
+            case protocol::MessageType::LightUpdatePart:
+            case protocol::MessageType::LightUpdatePartCompact: {
                 protocol::LightUpdatePart p;
-                if (state != LinkState::Streaming || !protocol::decode(frame, p, quantization)) return lost("malformed LightUpdatePart"), false;
+                if (state != LinkState::Streaming || !layoutAnnounced(frame.type) || !protocol::decode(frame, p, quantization))
+                    return lost("malformed LightUpdatePart"), false;
                 countLightBytes(frame);
                 // Parts arrive in order, all with the versions of part 0; anything else is a broken server.
                 if (p.part != partsHave || (partsHave > 0 && (p.partCount != partsTotal || p.update.baseVersion != partial.baseVersion ||
@@ -214,6 +217,12 @@ struct NetClient::Impl {
     void countLightBytes(const protocol::Frame& frame) {
         std::lock_guard lock(mutex);
         stats.lightBytesReceived += protocol::kFrameHeaderBytes + frame.payload.size();
+    }
+
+    // The compact layout only after announcing kCapabilityFieldDeltas, as with zstd (frame.h).
+    bool layoutAnnounced(protocol::MessageType type) const {
+        const bool compact = type == protocol::MessageType::LightUpdateCompact || type == protocol::MessageType::LightUpdatePartCompact;
+        return !compact || (options.capabilities & protocol::kCapabilityFieldDeltas) != 0;
     }
 
     bool applyAndAck(const protocol::LightUpdate& u) {

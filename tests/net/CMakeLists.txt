@@ -7,6 +7,7 @@ add_executable(net_test
   protocol_ext_test.cpp
   session_faults_test.cpp
   convergence_test.cpp
+  compact_layout_test.cpp
 )
 target_link_libraries(net_test PRIVATE lightwire_net_test_util GTest::gtest_main lightwire_warnings)
 gtest_discover_tests(net_test PROPERTIES LABELS "net" TIMEOUT 120)

@@ -71,7 +71,8 @@ struct LoadClients::Client : std::enable_shared_from_this<Client> {
                 owner.streaming_++;
                 return true;
             }
-            case protocol::MessageType::LightUpdate: {
+            case protocol::MessageType::LightUpdate:
+            case protocol::MessageType::LightUpdateCompact: {
                 protocol::LightUpdate u;
                 if (!protocol::decode(f, u, ctx)) return false;
                 if (u.baseVersion != 0 && u.baseVersion != version.load()) return false;

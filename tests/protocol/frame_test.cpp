@@ -103,8 +103,9 @@ TEST(Frame, MaximumLengthAcceptedAndBufferGrowsOnlyWithData) {
     EXPECT_LE(f.payload.capacity(), kMaxFrameBytes) << "never grows past the announced length";
 }
 
+// 8 and 9 are the compact update layouts (kCapabilityFieldDeltas); 10 is the first unknown type.
 TEST(Frame, UnknownTypeAndCompressionFlagRejected) {
-    for (uint8_t type : {uint8_t{0}, uint8_t{8}, uint8_t{0x7f}}) {
+    for (uint8_t type : {uint8_t{0}, uint8_t{10}, uint8_t{0x7f}}) {
         FrameReader reader;
         reader.feed(header(0, type));
         Frame f;

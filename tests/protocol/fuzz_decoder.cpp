@@ -1,11 +1,12 @@
 // libFuzzer target for the decoder side (DESIGN.md: "a fuzz target covers the decoder"). Feeds the
-// bytes to a FrameReader in two chunks, then every decoder on every frame, and every decoder on the raw
-// bytes as a payload. Any crash, sanitizer report or huge allocation is a bug.
+// bytes to a FrameReader in two chunks, then every decoder (both update layouts) on every frame, and
+// every decoder on the raw bytes as a payload. Any crash, sanitizer report or huge allocation is a bug.
 // Built with clang++ -fsanitize=fuzzer,address,undefined by tests/protocol/fuzz/CMakeLists.txt and run
 // for a bounded time over the committed corpus (fuzz_corpus/) by ctest. With g++, -DLW_FUZZ_MAIN adds a
 // main() that replays the files and directories named on the command line (protocol.fuzz_corpus_replay).
 // -DLW_FUZZ_CANARY plants a crash on an input the corpus holds (the golden Ack), so the suite can check
 // that a crash fails the fuzz test instead of passing unnoticed.
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -39,6 +40,25 @@ void tryDecode(std::span<const uint8_t> payload, const QuantizationContext& ctx)
     }
 }
 
+// The compact layouts (kCapabilityFieldDeltas) decode through the same structs.
+template <class M>
+void tryDecodeCompact(std::span<const uint8_t> payload, const QuantizationContext& ctx) {
+    M message;
+    if (decodePayload(payload, true, message, ctx)) {
+        std::vector<uint8_t> again = encodeFrame(message, ctx);
+        if (again.empty()) __builtin_trap();
+        // Applying any decoded delta to any light gives finite values.
+        const LightUpdate& update = [&]() -> const LightUpdate& {
+            if constexpr (std::is_same_v<M, LightUpdatePart>) return message.update;
+            else return message;
+        }();
+        for (const auto& d : update.deltas) {
+            const lw::Light l = applyDelta(lw::Light{}, d, ctx);
+            if (!std::isfinite(l.position.x + l.direction.x + l.intensity.x + l.rangeMeters)) __builtin_trap();
+        }
+    }
+}
+
 void decodeAll(std::span<const uint8_t> payload, const QuantizationContext& ctx) {
     tryDecode<Hello>(payload, ctx);
     tryDecode<Welcome>(payload, ctx);
@@ -47,6 +67,8 @@ void decodeAll(std::span<const uint8_t> payload, const QuantizationContext& ctx)
     tryDecode<KeepAlive>(payload, ctx);
     tryDecode<LightUpdate>(payload, ctx);
     tryDecode<LightUpdatePart>(payload, ctx);
+    tryDecodeCompact<LightUpdate>(payload, ctx);
+    tryDecodeCompact<LightUpdatePart>(payload, ctx);
     (void)checkHelloPreamble(payload);
 }
 
