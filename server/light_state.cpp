@@ -1,7 +1,6 @@
 #include "server/light_state.h"
 
 #include <algorithm>
-#include <unordered_set>
 
 #include "protocol/frame.h"
 
@@ -29,17 +28,40 @@ UpdateEncoding encodingFor(uint32_t capabilities) {
             (capabilities & protocol::kCapabilityZstd) != 0, (capabilities & protocol::kCapabilityFieldDeltas) != 0};
 }
 
+namespace {
+
+bool sameInput(const Light& a, const Light& b) {
+    return a.type == b.type && a.position == b.position && a.direction == b.direction && a.intensity == b.intensity &&
+           a.rangeMeters == b.rangeMeters && a.cosInner == b.cosInner && a.cosOuter == b.cosOuter;
+}
+
+}  // namespace
+
 size_t LightState::replace(const std::vector<Light>& lights) {
+    // Called every server tick with the whole set (16k VPLs on atrium), of which one moving light's
+    // few hundred change: the unchanged rest must cost a comparison, not a quantisation and a tree
+    // search. The solver emits lights in id order, so the map is walked with a hint.
     const uint64_t next = version_ + 1;
+    const uint64_t pass = ++replaceCount_;
     size_t changes = 0;
-    std::unordered_set<uint32_t> present;
-    present.reserve(lights.size());
     const auto& bounds = quantization_.sceneBounds;
+    auto hint = entries_.begin();
     for (const Light& incoming : lights) {
-        present.insert(incoming.id);
-        const Light q = protocol::quantized(incoming, quantization_);
-        auto [it, inserted] = entries_.try_emplace(incoming.id);
+        auto it = hint;
+        bool inserted = false;
+        if (it == entries_.end() || it->first != incoming.id) {
+            it = entries_.lower_bound(incoming.id);
+            if (it == entries_.end() || it->first != incoming.id) {
+                it = entries_.emplace_hint(it, incoming.id, Entry{});
+                inserted = true;
+            }
+        }
+        hint = std::next(it);
         Entry& e = it->second;
+        e.seenInReplace = pass;
+        if (!inserted && !e.removed && sameInput(e.input, incoming)) continue;
+        e.input = incoming;
+        const Light q = protocol::quantized(incoming, quantization_);
         if (inserted || e.removed) {
             e.light = q;
             e.fieldVersion.fill(next);
@@ -84,7 +106,7 @@ size_t LightState::replace(const std::vector<Light>& lights) {
         ++changes;
     }
     for (auto& [id, e] : entries_) {
-        if (!e.removed && !present.count(id)) {
+        if (!e.removed && e.seenInReplace != pass) {
             e.removed = true;
             e.changedVersion = next;
             --liveCount_;

@@ -102,12 +102,17 @@ private:
         uint64_t previousIntensityVersion = kNoVersion;
         uint64_t previousRangeVersion = kNoVersion;
         bool removed = false;
+        // The unquantised light last given to replace() and the replace() call that last saw it: an
+        // unchanged light is recognised by comparing floats, without quantising it again.
+        Light input;
+        uint64_t seenInReplace = 0;
     };
     protocol::LightDelta deltaFor(uint32_t id, const Entry& e, uint64_t baseVersion, bool positionDelta, bool fieldDeltas) const;
 
     protocol::QuantizationContext quantization_;
     std::map<uint32_t, Entry> entries_;
     uint64_t version_ = 0;
+    uint64_t replaceCount_ = 0;
     size_t liveCount_ = 0;
 
     struct CacheKey {
