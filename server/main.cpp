@@ -174,6 +174,12 @@ int run(const Options& opt, lw::Daemon& daemon) {
     // Animated lights: a tick timer re-solves what moved and wakes the sessions that are ready.
     asio::steady_timer tick(io);
     std::function<void()> armTick;
+    struct TickWindow {
+        double start = 0.0;
+        uint64_t ticks = 0;
+        double seconds = 0.0, solveMs = 0.0, maxSeconds = 0.0;
+        uint64_t lightsResolved = 0;
+    } window;
     if (solver.dynamic() && opt.tickHz > 0.0) {
         const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(1.0 / opt.tickHz));
         armTick = [&, period] {
@@ -189,6 +195,18 @@ int run(const Options& opt, lw::Daemon& daemon) {
                 ticks.seconds += ticks.lastSeconds;
                 ticks.ticks++;
                 log::debug("tick t={:.2f}s: {} lights re-solved, {:.2f} ms", t, stats.lightsResolved, stats.vpl.milliseconds);
+                // The per-tick cost, printed every 10 s (and exported on /metrics as lightwire_tick_seconds_*).
+                window.ticks++;
+                window.seconds += ticks.lastSeconds;
+                window.solveMs += stats.vpl.milliseconds;
+                window.maxSeconds = std::max(window.maxSeconds, ticks.lastSeconds);
+                window.lightsResolved += stats.lightsResolved;
+                if (t - window.start >= 10.0) {
+                    log::info("ticks: {} in {:.1f} s, {:.2f} ms mean ({:.2f} ms VPL solve), {:.2f} ms max, {:.1f} lights re-solved per tick",
+                              window.ticks, t - window.start, 1e3 * window.seconds / window.ticks, window.solveMs / window.ticks,
+                              1e3 * window.maxSeconds, double(window.lightsResolved) / window.ticks);
+                    window = TickWindow{t};
+                }
                 armTick();
             });
         };
