@@ -202,8 +202,8 @@ InstantRadiosity::InstantRadiosity(const Scene& scene, const EmbreeScene& embree
 }
 
 float InstantRadiosity::vplRange(const glm::vec3& intensity, bool* clamped) const {
-    // rangeForThreshold() with no floor under the threshold: shared/light.cpp's 1e-12 W/m^2 floor is
-    // an absolute number, and a 1e4 m scene's threshold lies below it (ranges came out 4x short).
+    // rangeForThreshold() against the solve's irradiance level, clamped to scene-relative limits (a
+    // 1e4 m scene's threshold is tiny in absolute terms; its ranges must not come out short).
     const float peak = std::max({intensity.r, intensity.g, intensity.b, 0.0f});
     const float reach = rangeIrradiance_ > 0.0f ? std::sqrt(peak / rangeIrradiance_) : maxRange_;
     if (clamped) *clamped = !(reach > minRange_);  // the ceiling cuts nothing: it spans the scene

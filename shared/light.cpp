@@ -1,7 +1,9 @@
 #include "shared/light.h"
 
 #include <algorithm>
+
 #include <cmath>
+#include <limits>
 
 namespace lw {
 
@@ -35,7 +37,10 @@ glm::vec3 irradianceAt(const Light& light, const glm::vec3& p, const glm::vec3& 
 
 float rangeForThreshold(const glm::vec3& intensity, float threshold) {
     const float peak = std::max({intensity.r, intensity.g, intensity.b, 0.0f});
-    return std::sqrt(peak / std::max(threshold, 1e-12f));
+    // No absolute floor under the threshold (scenes span 1e-3 ... 1e4 m, so their irradiance levels do
+    // too): a zero threshold means an unbounded reach.
+    if (!(threshold > 0.0f)) return std::numeric_limits<float>::infinity();
+    return std::sqrt(peak / threshold);
 }
 
 }  // namespace lw
