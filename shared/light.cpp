@@ -1,7 +1,6 @@
 #include "shared/light.h"
 
 #include <algorithm>
-
 #include <cmath>
 #include <limits>
 
