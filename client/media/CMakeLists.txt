@@ -1,5 +1,6 @@
 # Participating media on desktop GL 4.5 (issue 7; thesis §3.1 Paper II): volumetric shadows from
-# polygonal light volumes, and the shadow-map ray-marching baseline. Desktop TUs: LW_GL_DESKTOP makes
+# polygonal light volumes, and the shadow-map ray-marching baseline; thesis §3.2 Paper III: multiple
+# scattering from a light propagation volume on compute (lpv.*). Desktop TUs: LW_GL_DESKTOP makes
 # client/gl/gl.h pick <GL/glcorearb.h>. airlight.glsl is not a stage of its own: it is prepended to the
 # fragment shaders at run time (GLSL has no #include), so glslang validation of these files is left to
 # the GL tests that compile every program.
@@ -11,10 +12,14 @@ set(LIGHTWIRE_MEDIA_SHADERS
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_volume.frag
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/fullscreen.vert
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/ray_march.frag
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/lpv_seed.comp
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/lpv_propagate.comp
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/lpv_gather.frag
 )
 
 add_library(lightwire_media STATIC
   volumetric_renderer.cpp
+  lpv.cpp
 )
 target_compile_definitions(lightwire_media PUBLIC LW_GL_DESKTOP)
 target_link_libraries(lightwire_media PUBLIC lightwire_gl OpenGL::OpenGL PRIVATE lightwire_warnings)

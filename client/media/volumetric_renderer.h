@@ -75,6 +75,19 @@ public:
     void renderRayMarch(const Camera& camera, GLuint targetFramebuffer, int width, int height, int steps);
 
     size_t volumetricLightCount() const { return volumes_.size(); }
+    // What client/media/lpv.h seeds from (thesis §3.2: the LPV is seeded from the same shadow maps that
+    // give single scattering): light i's state as of the last renderShadowMaps, its R32F radial-distance
+    // map and the map's clip transform, and the camera's scene distance of the last renderSceneDistance.
+    struct ShadowView {
+        const Light* light = nullptr;
+        GLuint distanceTexture = 0;
+        glm::mat4 shadowClipFromWorld{1.0f};
+    };
+    ShadowView shadowView(size_t i) const {
+        return ShadowView{&volumes_[i].light, volumes_[i].distance.handle(), volumes_[i].shadowClipFromWorld};
+    }
+    GLuint sceneDistanceTexture() const { return sceneDistance_.handle(); }
+    float shadowBias() const { return settings_.shadowBias; }
     int shadowMapSize() const { return settings_.shadowMapSize; }
     int lightVolumeGridSize() const { return gridSize_; }
     // Bytes of GPU memory this renderer holds (textures, buffers); 0 is never reached: create() returns

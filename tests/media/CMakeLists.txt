@@ -14,3 +14,8 @@ gtest_discover_tests(media_gpu_test PROPERTIES LABELS gpu TIMEOUT 600 DISCOVERY_
 add_executable(media_reference_test single_scattering_reference_test.cpp)
 target_link_libraries(media_reference_test PRIVATE lightwire_media_reference GTest::gtest_main lightwire_warnings)
 gtest_discover_tests(media_reference_test)
+
+# Multiple scattering from the light propagation volume (thesis §3.2, Paper III), GL 4.5 compute.
+add_executable(media_lpv_gpu_test lpv_gpu_test.cpp)
+target_link_libraries(media_lpv_gpu_test PRIVATE lightwire_media lightwire_media_reference GTest::gtest GTest::gtest_main lightwire_warnings)
+gtest_discover_tests(media_lpv_gpu_test PROPERTIES LABELS gpu TIMEOUT 120 DISCOVERY_TIMEOUT 60)

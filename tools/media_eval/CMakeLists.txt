@@ -2,7 +2,8 @@
 # lightwire-media-eval renders the converged single-scattering reference (exact volumetric shadows,
 # server/reference/media_single_scattering.*) and the GPU passes of client/media, and writes
 # <build>/media_eval/<scene>/media_eval.csv; plot_media_eval.py writes media_eval.png and media_eval.md
-# (the README table) beside it. Desktop GL 4.5 (headless EGL): llvmpipe on CI, the GPU machine for real timings.
+# (the README table) beside it; with --multiple-spp also the LPV multiple scattering (Paper III) against
+# the path-traced multiple scattering, media_eval_lpv.csv and media_eval_lpv.md. Desktop GL 4.5 (headless EGL): llvmpipe on CI, the GPU machine for real timings.
 add_library(lightwire_media_reference STATIC
   ${PROJECT_SOURCE_DIR}/server/reference/media_single_scattering.cpp
   ${PROJECT_SOURCE_DIR}/server/reference/media_path_tracer.cpp)
@@ -17,6 +18,7 @@ set(_media_eval_out ${CMAKE_BINARY_DIR}/media_eval)
 # (sigma_a 0.1, sigma_s 0.4 per metre), its spot light casting volumetric shadows.
 add_custom_target(media-eval
   COMMAND $<TARGET_FILE:lightwire-media-eval> --scene ${CMAKE_BINARY_DIR}/scenes/fog/fog.gltf --out ${_media_eval_out}/fog
+          --multiple-spp 1024 --lpv-resolutions 16 32 --lpv-iterations 4 8 16 32 64
   COMMAND /usr/bin/python3 ${CMAKE_BINARY_DIR}/lightwire-media-eval-plot ${_media_eval_out}/fog/media_eval.csv
   COMMAND $<TARGET_FILE:lightwire-media-eval> --scene ${CMAKE_BINARY_DIR}/scenes/cornell/cornell.gltf --add-medium 0.1 0.4
           --out ${_media_eval_out}/cornell

@@ -3,6 +3,9 @@
 // both against a converged reference with exact, ray-traced volumetric shadows
 // (server/reference/media_single_scattering.h). Writes media_eval.csv, one row per method, and the
 // images (PFM + PNG); plot_media_eval.py turns the CSV into the plot and the README table.
+// With --multiple-spp, also the light propagation volume (thesis §3.2, Paper III; client/media/lpv.h)
+// per --lpv-resolutions x --lpv-iterations against the path-traced multiple scattering in the medium:
+// media_eval_lpv.csv and media_eval_lpv.md (the README table), seed, propagation and gather timed apart.
 //
 // Run time is the method's own pass (LightVolume or RayMarch), median over --frames frames, each
 // bracketed by glFinish; the scene-distance and shadow-map passes both methods share are a separate
@@ -22,6 +25,7 @@
 
 #include "client/gl/egl_context.h"
 #include "client/gl/render_target.h"
+#include "client/media/lpv.h"
 #include "client/media/volumetric_renderer.h"
 #include "server/embree_scene.h"
 #include "server/reference/media_path_tracer.h"
@@ -136,6 +140,15 @@ int main(int argc, char** argv) {
     app.add_option("--multiple-spp", multipleSpp,
                    "also render the multiple-scattering reference (volumetric path tracer) at this many samples per "
                    "pixel and report how much light single scattering leaves out (0: skip)");
+    std::vector<int> lpvResolutions{16, 32}, lpvIterations{4, 8, 16, 32};
+    app.add_option("--lpv-resolutions", lpvResolutions,
+                   "LPV cells along the longest side of the scene, one row set each (with --multiple-spp)")
+        ->check(CLI::Range(2, 256));
+    app.add_option("--lpv-iterations", lpvIterations, "LPV propagation steps per row (with --multiple-spp)")
+        ->check(CLI::Range(0, 1024));
+    int lpvSeedSamples = media::LpvSettings{}.seedSamplesPerAxis;
+    app.add_option("--lpv-seed-samples", lpvSeedSamples, "LPV single-scattering seed samples per cell and axis")
+        ->check(CLI::Range(1, 8));
     CLI11_PARSE(app, argc, argv);
 
     Scene scene = loadScene(scenePath);
@@ -187,6 +200,10 @@ int main(int argc, char** argv) {
 
     // Multiple scattering (Paper III's target): what the single-scattering passes leave out, as a
     // share of all in-scattered light, and their error against it.
+    // The LPV's target: light scattered two or more times in the medium, surfaces only ending paths
+    // (the LPV has no surface bounce yet): the medium-only path tracer minus its own single
+    // scattering at the same sample keys, so every path's first-scattering prefix cancels.
+    Image multipleMediumOnly, multipleNoise;
     if (multipleSpp > 0) {
         const EmbreeScene embree(scene);
         double single = 0.0;
@@ -212,12 +229,44 @@ int main(int argc, char** argv) {
                 }
             }
             writePng(std::filesystem::path(outDir) / fmt::format("reference_multiple_{}.png", what), multiple, 4.0f, error);
+            if (!surfaces) multipleMediumOnly = multiple;
             double all = 0.0;
             for (const glm::vec3& p : multiple.pixels) all += double(p.x) + p.y + p.z;
             std::printf("multiple scattering, %s bounces, %u spp: in-scattered light %.4g (single scattering %.4g): single "
                         "scattering leaves out %.1f%%; rel. L1 of the single-scattering reference against it %.4f\n",
                         what, multipleSpp, all, single, all > 0.0 ? 100.0 * (1.0 - single / all) : 0.0, relativeL1(ref, multiple));
         }
+    }
+
+    if (multipleSpp > 0) {
+        const EmbreeScene embree(scene);
+        // Seed 1 is the cached all-orders image above; seed 2 (all orders and single) is a second,
+        // independent estimate of the multiple scattering: its distance from the first is the noise floor.
+        for (const uint64_t seed : {uint64_t(1), uint64_t(2)}) {
+            const std::filesystem::path p1 = std::filesystem::path(outDir) / fmt::format(
+                "reference_pt_single_{}_{}x{}_spp{}_seed{}.pfm", scene.name, width, height, multipleSpp, seed);
+            const std::filesystem::path pAll = std::filesystem::path(outDir) / fmt::format(
+                "reference_pt_all_{}_{}x{}_spp{}_seed{}.pfm", scene.name, width, height, multipleSpp, seed);
+            Image single, all = seed == 1 ? multipleMediumOnly : Image();
+            reference::MediaPathSettings ms;
+            ms.width = width;
+            ms.height = height;
+            ms.samplesPerPixel = multipleSpp;
+            ms.surfaceBounces = false;
+            ms.seed = seed;
+            if (seed != 1 && !readPfm(pAll, all, error)) {
+                all = reference::renderMediaPaths(scene, embree, lights, scene.camera, ms);
+                writePfm(pAll, all, error);
+            }
+            if (!readPfm(p1, single, error)) {
+                ms.maxScatterEvents = 1;
+                single = reference::renderMediaPaths(scene, embree, lights, scene.camera, ms);
+                writePfm(p1, single, error);
+            }
+            for (size_t i = 0; i < all.pixels.size(); ++i) all.pixels[i] -= single.pixels[i];
+            (seed == 1 ? multipleMediumOnly : multipleNoise) = all;
+        }
+        writePng(std::filesystem::path(outDir) / "reference_multiple_only.png", multipleMediumOnly, 4.0f, error);
     }
 
     auto context = gl::EglContext::createHeadless(gl::Api::Gl45Core, error);
@@ -299,6 +348,98 @@ int main(int argc, char** argv) {
     };
     evaluate(media::VolumetricMethod::LightVolume, 0, "lightvolume");
     for (int n : steps) evaluate(media::VolumetricMethod::RayMarch, n, fmt::format("raymarch{}", n));
+
+    // Multiple scattering in the medium from the LPV (thesis §3.2, Paper III) against the path-traced
+    // multiple scattering: rel. L1 per pixel and over 8 x 8-pixel blocks (the LPV is low-frequency; the
+    // blocks also average the reference's noise), time of seed, propagation and gather apart.
+    if (multipleSpp > 0) {
+        const std::filesystem::path lpvCsvPath = std::filesystem::path(outDir) / "media_eval_lpv.csv";
+        std::ofstream lpvCsv(lpvCsvPath);
+        std::ofstream md(std::filesystem::path(outDir) / "media_eval_lpv.md");
+        auto blocks = [](const Image& image, int b) {
+            Image out(image.width / b, image.height / b);
+            for (int y = 0; y < out.height; ++y)
+                for (int x = 0; x < out.width; ++x) {
+                    glm::dvec3 sum(0.0);
+                    for (int j = 0; j < b; ++j)
+                        for (int i = 0; i < b; ++i) sum += glm::dvec3(image.at(x * b + i, y * b + j));
+                    out.at(x, y) = glm::vec3(sum / double(b * b));
+                }
+            return out;
+        };
+        auto total = [](const Image& image) {
+            double t = 0.0;
+            for (const glm::vec3& p : image.pixels) t += double(p.x) + p.y + p.z;
+            return t;
+        };
+        const Image refBlocks = blocks(multipleMediumOnly, 8);
+        const double noiseBlocks = relativeL1(blocks(multipleNoise, 8), refBlocks);
+        const double noisePixels = relativeL1(multipleNoise, multipleMediumOnly);
+        lpvCsv << "scene,device,resolution,cells,iterations,width,height,ms,seed_ms,propagate_ms,gather_ms,rel_l1,"
+                  "rel_l1_blocks8,total_ratio,ref_noise_rel_l1,ref_noise_rel_l1_blocks8,spp\n";
+        md << fmt::format("{} ({}x{}, {}; reference: medium-only path tracer, {} spp, minus its single scattering; its "
+                          "noise: rel. L1 {:.3f}, {:.3f} over 8x8 blocks)\n\n",
+                          scene.name, width, height, device, multipleSpp, noisePixels, noiseBlocks);
+        md << "| LPV | steps | seed ms | propagate ms | gather ms | total ms | rel. L1 | rel. L1 (8x8 blocks) | energy ratio |\n"
+              "|---|---|---|---|---|---|---|---|---|\n";
+        std::printf("multiple scattering reference noise: rel L1 %.4f (8x8 blocks %.4f)\n", noisePixels, noiseBlocks);
+        for (int res : lpvResolutions) {
+            for (int iters : lpvIterations) {
+                media::LpvSettings ls;
+                ls.resolution = res;
+                ls.iterations = iters;
+                ls.seedSamplesPerAxis = lpvSeedSamples;
+                auto lpv = media::LightPropagationVolume::create(scene, ls, error);
+                if (!lpv) {
+                    std::fprintf(stderr, "LPV %d: %s\n", res, error.c_str());
+                    return 1;
+                }
+                shared();
+                auto seedPass = [&] {
+                    lpv->clear();
+                    lpv->seedSingleScattering(*renderer);
+                };
+                auto propagatePass = [&] { lpv->propagate(iters); };
+                auto gatherPass = [&] { lpv->renderMediumScattering(*renderer, camera, target.framebuffer(), width, height); };
+                // First calls (llvmpipe compiles at the first dispatch) outside the timing.
+                seedPass();
+                propagatePass();
+                gatherPass();
+                glFinish();
+                auto msOf = [](const Timing& t) { return t.gpuMs >= 0.0 ? t.gpuMs : t.wallMs; };
+                const Timing ts = timePass(frames, !software, seedPass);
+                // Propagation is timed from a fresh seed each frame, so every frame does the same work.
+                std::vector<double> prop;
+                for (int f = 0; f < frames; ++f) {
+                    seedPass();
+                    prop.push_back(msOf(timePass(1, !software, propagatePass)));
+                }
+                const double propMs = median(prop);
+                const Timing tg = timePass(frames, !software, gatherPass);
+                seedPass();
+                propagatePass();
+                glClearNamedFramebufferfv(target.framebuffer(), GL_COLOR, 0, zero);
+                gatherPass();
+                const Image img = target.readLinear();
+                const std::string name = fmt::format("lpv{}_it{}", res, iters);
+                writePfm(std::filesystem::path(outDir) / (name + ".pfm"), img, error);
+                writePng(std::filesystem::path(outDir) / (name + ".png"), img, 4.0f, error);
+                const double seedMs = msOf(ts), gatherMs = msOf(tg), totalMs = seedMs + propMs + gatherMs;
+                const double l1 = relativeL1(img, multipleMediumOnly), l1b = relativeL1(blocks(img, 8), refBlocks);
+                const double ratio = total(img) / std::max(total(multipleMediumOnly), 1e-30);
+                const glm::ivec3 d = lpv->dims();
+                lpvCsv << fmt::format("{},\"{}\",{},{}x{}x{},{},{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.5f},{:.5f},{:.4f},{:.5f},{:.5f},{}\n",
+                                      scene.name, device, res, d.x, d.y, d.z, iters, width, height, totalMs, seedMs, propMs,
+                                      gatherMs, l1, l1b, ratio, noisePixels, noiseBlocks, multipleSpp);
+                md << fmt::format("| {}x{}x{} | {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.3f} | {:.3f} | {:.3f} |\n", d.x, d.y, d.z,
+                                  iters, seedMs, propMs, gatherMs, totalMs, l1, l1b, ratio);
+                std::printf("lpv %3d^3 (%dx%dx%d) %3d steps  seed %.3f ms  propagate %.3f ms  gather %.3f ms  rel L1 %.4f  "
+                            "(8x8 blocks %.4f)  energy ratio %.3f\n",
+                            res, d.x, d.y, d.z, iters, seedMs, propMs, gatherMs, l1, l1b, ratio);
+            }
+        }
+        std::printf("wrote %s\n", lpvCsvPath.string().c_str());
+    }
     if (const GLenum e = glGetError(); e != GL_NO_ERROR) {
         std::fprintf(stderr, "GL error 0x%x\n", e);
         return 1;

@@ -1,0 +1,320 @@
+#include "client/media/lpv.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <fmt/format.h>
+#include <glm/gtc/type_ptr.hpp>
+
+#include "client/gl/shader.h"
+#include "media_shaders_embedded.h"
+
+namespace lw::media {
+namespace {
+
+// One work group is 4^3 invocations (the shaders' local_size).
+constexpr int kGroup = 4;
+// 2 sqrt(pi): the energy of band-0 coefficient 1 (the integral of Y00 over the sphere).
+constexpr double kBand0Energy = 3.5449077018110318;
+// Two surfaces in one dual cell can project more than a whole face; the shaders clamp nothing, so the
+// occlusion is clamped here (a blocker cannot remove more than all the flux).
+constexpr float kMaxOcclusion = 1.0f;
+
+GLint loc(GLuint program, const char* name) { return glGetUniformLocation(program, name); }
+
+std::string withVersion(const char* body) { return std::string("#version 450 core\n") + body; }
+
+int groups(int n) { return (n + kGroup - 1) / kGroup; }
+
+// Fuzzy blockers per cell face (thesis §3.2; Kaplanyan and Dachsbacher 2010 shift their geometry volume
+// by half a cell for the same reason): component k of cell i is the share of the face between cell i
+// and i + e_k that scene surfaces cover, seen along axis k: the area a |n_k| the triangles project onto
+// that face from within its dual cell (centred on the face), over h^2, clamped to 1. So a wall blocks
+// the flux crossing it without removing the medium on either side from the grid. Triangles are cut
+// into sub-triangles no longer than h / 16 on a side, each counted at its centroid: a wall's faces get
+// their area to ~2 % (the centroids' lattice does not line up with the cells'), tests/media check it.
+std::vector<glm::vec4> voxelise(const Scene& scene, glm::ivec3 dims, glm::vec3 origin, float h) {
+    std::vector<glm::vec4> covered(size_t(dims.x) * dims.y * dims.z, glm::vec4(0.0f));
+    auto add = [&](const glm::vec3& centroid, const glm::vec3& projected) {
+        const glm::vec3 g = (centroid - origin) / h;
+        for (int k = 0; k < 3; ++k) {
+            glm::vec3 shifted = g;
+            shifted[k] -= 0.5f;
+            const glm::ivec3 cell = glm::ivec3(glm::floor(shifted));
+            if (glm::any(glm::lessThan(cell, glm::ivec3(0))) || glm::any(glm::greaterThanEqual(cell, dims))) continue;
+            covered[(size_t(cell.z) * dims.y + size_t(cell.y)) * dims.x + size_t(cell.x)][k] += projected[k];
+        }
+    };
+    for (const Mesh& m : scene.meshes) {
+        for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+            const glm::vec3 a = m.positions[m.indices[t]], b = m.positions[m.indices[t + 1]], c = m.positions[m.indices[t + 2]];
+            const glm::vec3 cross = glm::cross(b - a, c - a);
+            const float area = 0.5f * glm::length(cross);
+            if (!(area > 0.0f)) continue;
+            const float longest = std::max({glm::length(b - a), glm::length(c - b), glm::length(a - c)});
+            const int n = std::clamp(int(std::ceil(longest / (h / 16.0f))), 1, 4096);
+            const glm::vec3 projected = glm::abs(cross) * (0.5f / float(n * n));  // a |n_k| per sub-triangle
+            const glm::vec3 du = (b - a) / float(n), dv = (c - a) / float(n);
+            for (int i = 0; i < n; ++i) {
+                for (int j = 0; i + j < n; ++j) {
+                    add(a + (float(i) + 1.0f / 3.0f) * du + (float(j) + 1.0f / 3.0f) * dv, projected);
+                    if (i + j + 1 < n) add(a + (float(i) + 2.0f / 3.0f) * du + (float(j) + 2.0f / 3.0f) * dv, projected);
+                }
+            }
+        }
+    }
+    for (glm::vec4& v : covered) v = glm::min(glm::vec4(glm::vec3(v) / (h * h), 0.0f), glm::vec4(kMaxOcclusion));
+    return covered;
+}
+
+bool createVolume(gl::Texture& t, GLenum format, glm::ivec3 size) {
+    GLuint name = 0;
+    glCreateTextures(GL_TEXTURE_3D, 1, &name);
+    t = gl::Texture(name);
+    glTextureStorage3D(name, 1, format, size.x, size.y, size.z);
+    glTextureParameteri(name, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+    glTextureParameteri(name, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    for (GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R}) glTextureParameteri(name, wrap, GL_CLAMP_TO_EDGE);
+    return name != 0;
+}
+
+}  // namespace
+
+LpvFaceConstants lpvFaceConstants() {
+    // Int over the face z = 1, |x|, |y| <= 1 of cos(theta) d omega = Int dx dy / (1 + x^2 + y^2)^2,
+    // midpoint rule on 512^2 (converged to ~1e-7 relative, far below float).
+    static const LpvFaceConstants k = [] {
+        constexpr int n = 512;
+        double sum = 0.0;
+        for (int j = 0; j < n; ++j) {
+            for (int i = 0; i < n; ++i) {
+                const double x = -1.0 + (i + 0.5) * 2.0 / n, y = -1.0 + (j + 0.5) * 2.0 / n;
+                const double r2 = 1.0 + x * x + y * y;
+                sum += 1.0 / (r2 * r2);
+            }
+        }
+        const double cosIntegral = sum * 4.0 / (double(n) * n);
+        const double y00 = 0.5 / std::sqrt(std::numbers::pi), y1 = std::sqrt(3.0 / (4.0 * std::numbers::pi));
+        return LpvFaceConstants{float(y00 * 4.0 * std::numbers::pi / 6.0), float(y1 * cosIntegral)};
+    }();
+    return k;
+}
+
+LightPropagationVolume::~LightPropagationVolume() = default;
+
+std::unique_ptr<LightPropagationVolume> LightPropagationVolume::create(const Scene& scene, const LpvSettings& settings,
+                                                                       std::string& error) {
+    error.clear();
+    if (!scene.medium) return nullptr;  // the scene decides (DESIGN.md): no medium, no LPV
+    if (settings.resolution < 2 || settings.resolution > 256) {
+        error = fmt::format("LPV resolution {} must lie in 2..256", settings.resolution);
+        return nullptr;
+    }
+    if (settings.iterations < 0 || settings.seedSamplesPerAxis < 1 || settings.seedSamplesPerAxis > 8 ||
+        settings.gatherSteps < 1) {
+        error = fmt::format("LPV iterations {} (>= 0), seed samples {} (1..8), gather steps {} (>= 1) out of range",
+                            settings.iterations, settings.seedSamplesPerAxis, settings.gatherSteps);
+        return nullptr;
+    }
+    if (!scene.bounds.valid() || scene.bounds.diagonal() <= 0.0f) {
+        error = fmt::format("{}: LPV needs non-empty scene bounds", scene.name);
+        return nullptr;
+    }
+    std::unique_ptr<LightPropagationVolume> r(new LightPropagationVolume());
+    r->settings_ = settings;
+    r->medium_ = *scene.medium;
+    // The scene bounds, grown to take in every volumetric light: a light outside the geometry (the fog
+    // hall's sun behind its window) first scatters in the medium between it and the scene, and that
+    // light reaches the scene only if the volume holds it. Outside the grid there is no medium.
+    Bounds bounds = scene.bounds;
+    for (const SceneLight& sl : scene.lights)
+        if (sl.castsVolumetricShadows && sl.light.type == LightType::Spot) bounds.extend(sl.light.position);
+    const glm::vec3 extent = bounds.extent();
+    const float h = std::max({extent.x, extent.y, extent.z}) / float(settings.resolution);
+    r->cellSize_ = h;
+    r->dims_ = glm::max(glm::ivec3(glm::ceil(extent / h - 1e-4f)), glm::ivec3(1));
+    r->origin_ = bounds.center() - 0.5f * glm::vec3(r->dims_) * h;
+
+    r->seedProgram_ = gl::compileComputeProgram(withVersion(kShader_lpv_seed_comp), "lpv_seed.comp", error);
+    if (!r->seedProgram_) return nullptr;
+    r->propagateProgram_ = gl::compileComputeProgram(withVersion(kShader_lpv_propagate_comp), "lpv_propagate.comp", error);
+    if (!r->propagateProgram_) return nullptr;
+    r->gatherProgram_ = gl::compileProgram(kShader_fullscreen_vert, withVersion(kShader_lpv_gather_frag),
+                                           "fullscreen.vert+lpv_gather.frag", error);
+    if (!r->gatherProgram_) return nullptr;
+
+    const glm::ivec3 stacked(r->dims_.x, r->dims_.y, 3 * r->dims_.z);
+    static_assert(sizeof(glm::vec4) == 16, "RGBA32F texel: band 0 + 3 band-1 coefficients of one channel");
+    if (!createVolume(r->state_[0], GL_RGBA32F, stacked) || !createVolume(r->state_[1], GL_RGBA32F, stacked) ||
+        !createVolume(r->accum_, GL_RGBA32F, stacked) || !createVolume(r->occlusion_, GL_RGBA32F, r->dims_)) {
+        error = "LPV volume textures could not be created";
+        return nullptr;
+    }
+    const std::vector<glm::vec4> occ = voxelise(scene, r->dims_, r->origin_, h);
+    glTextureSubImage3D(r->occlusion_.handle(), 0, 0, 0, 0, r->dims_.x, r->dims_.y, r->dims_.z, GL_RGBA, GL_FLOAT, occ.data());
+    GLuint vao = 0;
+    glCreateVertexArrays(1, &vao);
+    r->emptyVao_ = gl::VertexArray(vao);
+    r->clear();
+    if (const GLenum e = glGetError(); e != GL_NO_ERROR) {
+        error = fmt::format("LPV setup: GL error 0x{:x}", e);
+        return nullptr;
+    }
+    return r;
+}
+
+size_t LightPropagationVolume::gpuBytes() const {
+    const size_t cells = size_t(dims_.x) * dims_.y * dims_.z;
+    return cells * (3 * 16 * 3 + 16);
+}
+
+void LightPropagationVolume::clear() {
+    const float zero[4] = {0, 0, 0, 0};
+    for (const gl::Texture* t : {&state_[0], &state_[1], &accum_}) glClearTexImage(t->handle(), 0, GL_RGBA, GL_FLOAT, zero);
+    current_ = 0;
+}
+
+void LightPropagationVolume::seedSingleScattering(const VolumetricRenderer& volumes) {
+    const GLuint p = seedProgram_.handle();
+    glUseProgram(p);
+    glBindImageTexture(0, state_[current_].handle(), 0, GL_TRUE, 0, GL_READ_WRITE, GL_RGBA32F);
+    glBindImageTexture(2, accum_.handle(), 0, GL_TRUE, 0, GL_READ_WRITE, GL_RGBA32F);
+    glProgramUniform3iv(p, loc(p, "uDims"), 1, glm::value_ptr(dims_));
+    glProgramUniform3fv(p, loc(p, "uOrigin"), 1, glm::value_ptr(origin_));
+    glProgramUniform1f(p, loc(p, "uCellSize"), cellSize_);
+    glProgramUniform1i(p, loc(p, "uSamples"), settings_.seedSamplesPerAxis);
+    glProgramUniform3fv(p, loc(p, "uBeta"), 1, glm::value_ptr(medium_.extinction()));
+    glProgramUniform1f(p, loc(p, "uMinDistance"), float(kAirlightMinDistanceMeters));
+    glProgramUniform1f(p, loc(p, "uShadowBias"), volumes.shadowBias());
+    glProgramUniform1i(p, loc(p, "uShadowDistance"), 0);
+    for (size_t i = 0; i < volumes.volumetricLightCount(); ++i) {
+        const VolumetricRenderer::ShadowView v = volumes.shadowView(i);
+        const Light& l = *v.light;
+        const glm::vec3 coefficient = medium_.scattering * l.intensity;
+        glProgramUniform3fv(p, loc(p, "uLightPosition"), 1, glm::value_ptr(l.position));
+        glProgramUniform3fv(p, loc(p, "uLightAxis"), 1, glm::value_ptr(glm::normalize(l.direction)));
+        glProgramUniform3fv(p, loc(p, "uPowerCoefficient"), 1, glm::value_ptr(coefficient));
+        // The single-scattering passes cut the cone at 80 degrees (one shadow-map frustum); so does the seed.
+        glProgramUniform1f(p, loc(p, "uCosOuter"), std::max(l.cosOuter, std::cos(1.3963f)));
+        glProgramUniform1f(p, loc(p, "uLightRange"), l.rangeMeters);
+        glProgramUniformMatrix4fv(p, loc(p, "uShadowClipFromWorld"), 1, GL_FALSE, glm::value_ptr(v.shadowClipFromWorld));
+        glBindTextureUnit(0, v.distanceTexture);
+        glDispatchCompute(GLuint(groups(dims_.x)), GLuint(groups(dims_.y)), GLuint(groups(dims_.z)));
+        glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
+    }
+}
+
+void LightPropagationVolume::seedPoint(const glm::vec3& position, const glm::vec3& powerWatts) {
+    const glm::ivec3 cell = glm::clamp(glm::ivec3(glm::floor((position - origin_) / cellSize_)), glm::ivec3(0), dims_ - 1);
+    // Power per volume of the cell, band 0 = P / (2 sqrt(pi)), added to the state and the accumulation.
+    const glm::vec3 perVolume = powerWatts / (cellSize_ * cellSize_ * cellSize_) / float(kBand0Energy);
+    glMemoryBarrier(GL_TEXTURE_UPDATE_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
+    for (const gl::Texture* t : {&state_[current_], &accum_}) {
+        for (int c = 0; c < 3; ++c) {
+            glm::vec4 texel(0.0f);
+            glGetTextureSubImage(t->handle(), 0, cell.x, cell.y, cell.z + c * dims_.z, 1, 1, 1, GL_RGBA, GL_FLOAT, 16, &texel);
+            texel.x += perVolume[c];
+            glTextureSubImage3D(t->handle(), 0, cell.x, cell.y, cell.z + c * dims_.z, 1, 1, 1, GL_RGBA, GL_FLOAT, &texel);
+        }
+    }
+}
+
+void LightPropagationVolume::propagate(int steps) {
+    const GLuint p = propagateProgram_.handle();
+    glUseProgram(p);
+    const double h = cellSize_;
+    const glm::dvec3 sa(medium_.absorption), beta(medium_.extinction());
+    glm::vec3 stream(1.0f), keep0(1.0f), keep1(1.0f);
+    for (int c = 0; c < 3; ++c) {
+        if (settings_.integrator == LpvIntegrator::Exponential) {
+            keep0[c] = float(std::exp(-sa[c] * h));
+            keep1[c] = float(std::exp(-beta[c] * h));
+            stream[c] = float(std::min(1.0, 2.0 / std::max(beta[c] * h, 1e-30)));
+        } else {
+            keep0[c] = float(1.0 - sa[c] * h);
+            keep1[c] = float(1.0 - beta[c] * h);
+        }
+    }
+    const LpvFaceConstants k = lpvFaceConstants();
+    glProgramUniform3iv(p, loc(p, "uDims"), 1, glm::value_ptr(dims_));
+    glProgramUniform3fv(p, loc(p, "uStream"), 1, glm::value_ptr(stream));
+    glProgramUniform3fv(p, loc(p, "uKeepBand0"), 1, glm::value_ptr(keep0));
+    glProgramUniform3fv(p, loc(p, "uKeepBand1"), 1, glm::value_ptr(keep1));
+    glProgramUniform1f(p, loc(p, "uFaceA"), k.a);
+    glProgramUniform1f(p, loc(p, "uFaceB"), k.b);
+    glProgramUniform1i(p, loc(p, "uPositive"), settings_.integrator == LpvIntegrator::Exponential);
+    glBindImageTexture(2, accum_.handle(), 0, GL_TRUE, 0, GL_READ_WRITE, GL_RGBA32F);
+    glBindImageTexture(3, occlusion_.handle(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_RGBA32F);
+    glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_TEXTURE_UPDATE_BARRIER_BIT);
+    for (int s = 0; s < steps; ++s) {
+        glBindImageTexture(0, state_[current_].handle(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_RGBA32F);
+        glBindImageTexture(1, state_[1 - current_].handle(), 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_RGBA32F);
+        glDispatchCompute(GLuint(groups(dims_.x)), GLuint(groups(dims_.y)), GLuint(groups(3 * dims_.z)));
+        glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
+        current_ = 1 - current_;
+    }
+    glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT | GL_TEXTURE_UPDATE_BARRIER_BIT);
+}
+
+void LightPropagationVolume::update(const VolumetricRenderer& volumes) {
+    clear();
+    seedSingleScattering(volumes);
+    propagate(settings_.iterations);
+}
+
+void LightPropagationVolume::renderMediumScattering(const VolumetricRenderer& volumes, const Camera& camera,
+                                                    GLuint targetFramebuffer, int width, int height) {
+    glBindFramebuffer(GL_FRAMEBUFFER, targetFramebuffer);
+    glViewport(0, 0, width, height);
+    glDisable(GL_DEPTH_TEST);
+    glDisable(GL_CULL_FACE);
+    glEnable(GL_BLEND);
+    glBlendEquation(GL_FUNC_ADD);
+    glBlendFunc(GL_ONE, GL_ONE);
+    const GLuint p = gatherProgram_.handle();
+    glUseProgram(p);
+    const glm::mat4 clip = camera.clipFromView(float(width) / float(height)) * camera.viewFromWorld();
+    const glm::mat4 worldFromClip = glm::inverse(clip);
+    const glm::vec3 gatherScale = medium_.scattering * float(cellSize_ * kBand0Energy / (4.0 * std::numbers::pi));
+    glProgramUniformMatrix4fv(p, loc(p, "uWorldFromClip"), 1, GL_FALSE, glm::value_ptr(worldFromClip));
+    glProgramUniform3fv(p, loc(p, "uEye"), 1, glm::value_ptr(camera.position));
+    glProgramUniform2f(p, loc(p, "uViewportSize"), float(width), float(height));
+    glProgramUniform3iv(p, loc(p, "uDims"), 1, glm::value_ptr(dims_));
+    glProgramUniform3fv(p, loc(p, "uOrigin"), 1, glm::value_ptr(origin_));
+    glProgramUniform1f(p, loc(p, "uCellSize"), cellSize_);
+    glProgramUniform3fv(p, loc(p, "uBeta"), 1, glm::value_ptr(medium_.extinction()));
+    glProgramUniform3fv(p, loc(p, "uGatherScale"), 1, glm::value_ptr(gatherScale));
+    glProgramUniform1i(p, loc(p, "uSteps"), settings_.gatherSteps);
+    glProgramUniform1i(p, loc(p, "uSceneDistance"), 0);
+    glProgramUniform1i(p, loc(p, "uAccum"), 1);
+    glBindTextureUnit(0, volumes.sceneDistanceTexture());
+    glBindTextureUnit(1, accum_.handle());
+    glBindVertexArray(emptyVao_.handle());
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+    glDisable(GL_BLEND);
+}
+
+std::vector<glm::vec4> LightPropagationVolume::readState() const {
+    std::vector<glm::vec4> out(size_t(dims_.x) * dims_.y * dims_.z * 3);
+    glGetTextureImage(state_[current_].handle(), 0, GL_RGBA, GL_FLOAT, GLsizei(out.size() * 16), out.data());
+    return out;
+}
+
+std::vector<glm::vec4> LightPropagationVolume::readAccumulated() const {
+    std::vector<glm::vec4> out(size_t(dims_.x) * dims_.y * dims_.z * 3);
+    glGetTextureImage(accum_.handle(), 0, GL_RGBA, GL_FLOAT, GLsizei(out.size() * 16), out.data());
+    return out;
+}
+
+std::vector<glm::vec4> LightPropagationVolume::readOcclusion() const {
+    std::vector<glm::vec4> out(size_t(dims_.x) * dims_.y * dims_.z);
+    glGetTextureImage(occlusion_.handle(), 0, GL_RGBA, GL_FLOAT, GLsizei(out.size() * 16), out.data());
+    return out;
+}
+
+float LightPropagationVolume::fluence(const std::vector<glm::vec4>& accumulated, glm::ivec3 cell, int channel) const {
+    return float(cellSize_ * kBand0Energy) * accumulated[texelIndex(cell, channel)].x;
+}
+
+}  // namespace lw::media

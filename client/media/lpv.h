@@ -1,0 +1,126 @@
+#pragma once
+// Multiple scattering with a light propagation volume on desktop GL 4.5 compute (issue 7; thesis §3.2,
+// Paper III, after Kaplanyan and Dachsbacher 2010). A grid of cubic cells over the scene bounds (grown
+// to take in the volumetric lights, whose nearby medium scatters most) holds,
+// per cell and colour channel, 2-band SH (4 coefficients) of the light that has scattered at least once:
+//
+//   Seed       per volumetric spot light: single scattering in each cell, sigma_s I exp(-beta d) / d^2
+//              with the light's shadow map (lpv_seed.comp), injected isotropically
+//   Propagate  N steps of length h (one cell) of a positive, energy-non-increasing kinetic transport
+//              with exponential absorption/scattering (lpv_propagate.comp); every step's state is
+//              summed into the accumulated volume
+//   Gather     ray march of the accumulated volume along view rays: multiple scattering in the medium
+//              (lpv_gather.frag), added like the single-scattering passes
+//
+// Units. One step is the time light needs to cross a cell, h / c. Seeds are power per volume [W/m^3];
+// after the steps the fluence is phi = h * sum_k E_k [W/m^2], E the state's energy 2 sqrt(pi) band 0.
+// Single scattering itself (light scattered once, seen directly) stays with the light volumes
+// (volumetric_renderer.h); the gather adds only the light that scatters a second or later time.
+//
+// Stiff media (beta h >> 1): the step is exact for absorption over a path of length h, whatever the
+// direction (exp(-sigma_a h) on band 0), and isotropic scattering decays band 1 by exp(-beta h) while
+// band 0 keeps the energy; both factors lie in [0, 1] for any beta h, where the explicit Euler step's
+// 1 - beta h leaves [-1, 1] at beta h > 2. Light that has scattered into band 0 moves to the neighbours
+// at the rate min(1, 2 / (beta h)) per step: a random walk on the grid with that rate has per-axis
+// variance 2 h / (3 beta) per step of length h, which is the diffusion coefficient 1 / (3 beta) of the
+// radiative transfer equation's diffusion limit. Without it the scheme would diffuse as if the mean
+// free path were h, however dense the medium (tests/media check the point-source falloff).
+//
+// Fuzzy blockers: scene triangles voxelised once on the CPU into an occlusion volume on the cell
+// faces: per cell and axis, the share of the face towards the next cell along that axis that surfaces
+// cover (their area projected on the face, over h^2, clamped to 1); that share of the flux crossing
+// the face is removed (surfaces absorb: no bounce yet).
+//
+// Not here yet: the reflective shadow map (surface bounce seeding) and indirect light on surfaces
+// from the LPV; the scene's surfaces only block. The scene decides: without a medium, create()
+// returns null and allocates nothing.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "client/gl/gl_objects.h"
+#include "client/media/volumetric_renderer.h"
+#include "shared/scene.h"
+
+namespace lw::media {
+
+enum class LpvIntegrator {
+    Exponential,    // exp(-sigma_a h), exp(-beta h), diffusion-rate streaming: the method
+    NaiveExplicit,  // 1 - sigma_a h, 1 - beta h, full linear streaming: the unstable baseline tests compare to
+};
+
+struct LpvSettings {
+    int resolution = 32;         // cells along the longest side of the bounds (Paper III: 32^3)
+    int iterations = 8;          // propagation steps (Paper III: 8 at 32^3)
+    int seedSamplesPerAxis = 2;  // stratified samples per cell and axis for the single-scattering seed
+    int gatherSteps = 64;        // ray-march samples per view ray
+    LpvIntegrator integrator = LpvIntegrator::Exponential;
+};
+
+class LightPropagationVolume {
+public:
+    // Null with `error` empty when the scene has no medium (nothing allocated); null with `error` set
+    // on a bad setting or a shader that fails. Needs a current desktop GL 4.5 core context.
+    static std::unique_ptr<LightPropagationVolume> create(const Scene& scene, const LpvSettings& settings,
+                                                          std::string& error);
+    ~LightPropagationVolume();
+    LightPropagationVolume(const LightPropagationVolume&) = delete;
+    LightPropagationVolume& operator=(const LightPropagationVolume&) = delete;
+
+    // Zeroes the state and the accumulated volume.
+    void clear();
+    // Adds every volumetric light's single scattering (needs `volumes.renderShadowMaps` first).
+    void seedSingleScattering(const VolumetricRenderer& volumes);
+    // Adds `powerWatts` per channel, scattered isotropically in the cell containing `position` (tests).
+    void seedPoint(const glm::vec3& position, const glm::vec3& powerWatts);
+    // `steps` propagation steps, each added into the accumulated volume.
+    void propagate(int steps);
+    // clear + seedSingleScattering + propagate(settings.iterations).
+    void update(const VolumetricRenderer& volumes);
+    // Adds the multiple scattering in the medium into colour attachment 0 of `targetFramebuffer`
+    // (RGBA32F); needs `volumes.renderSceneDistance` for this camera and size first.
+    void renderMediumScattering(const VolumetricRenderer& volumes, const Camera& camera, GLuint targetFramebuffer,
+                                int width, int height);
+
+    glm::ivec3 dims() const { return dims_; }
+    glm::vec3 origin() const { return origin_; }
+    float cellSize() const { return cellSize_; }
+    const LpvSettings& settings() const { return settings_; }
+    size_t gpuBytes() const;
+    // Read back (tests, tools): 4 floats per texel, dims.x * dims.y * 3 dims.z texels, channel-major in z.
+    std::vector<glm::vec4> readState() const;
+    std::vector<glm::vec4> readAccumulated() const;
+    // Per cell: covered share of its +x, +y, +z faces (w unused).
+    std::vector<glm::vec4> readOcclusion() const;
+    // Fluence [W/m^2] of channel c at cell (i, j, k) from the accumulated volume read back above.
+    float fluence(const std::vector<glm::vec4>& accumulated, glm::ivec3 cell, int channel) const;
+
+private:
+    LightPropagationVolume() = default;
+    size_t texelIndex(glm::ivec3 cell, int channel) const {
+        return (size_t(cell.z + channel * dims_.z) * size_t(dims_.y) + size_t(cell.y)) * size_t(dims_.x) + size_t(cell.x);
+    }
+
+    LpvSettings settings_;
+    Medium medium_;
+    glm::ivec3 dims_{0};
+    glm::vec3 origin_{0.0f};
+    float cellSize_ = 0.0f;
+    gl::Program seedProgram_, propagateProgram_, gatherProgram_;
+    gl::Texture state_[2], accum_, occlusion_;
+    gl::VertexArray emptyVao_;
+    int current_ = 0;  // which state_ holds the latest step
+};
+
+// The SH constants of the kinetic streaming step: the flux through one face of a cube, seen from its
+// centre, of band 0 (A = Y00 * 4 pi / 6) and of band 1 along the face normal (B = Y1 * int cos over the
+// face). Exposed for tests/media.
+struct LpvFaceConstants {
+    float a = 0.0f;
+    float b = 0.0f;
+};
+LpvFaceConstants lpvFaceConstants();
+
+}  // namespace lw::media

@@ -1,0 +1,424 @@
+// GPU tests of client/media/lpv (thesis §3.2, Paper III: multiple scattering from a light propagation
+// volume) on a headless GL 4.5 core context (Mesa llvmpipe in CI): 16^3 volumes, 96 x 72 images.
+// Properties of the propagation (no gain, stiff media stay bounded where the naive step does not, the
+// diffusion limit of a point source) and the rendered multiple scattering against the volumetric path
+// tracer (server/reference/media_path_tracer). LW_MEDIA_TEST_OUT=dir writes the images as PNG + PFM.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <numbers>
+#include <string>
+
+#include "client/gl/egl_context.h"
+#include "client/gl/render_target.h"
+#include "client/media/lpv.h"
+#include "client/media/volumetric_renderer.h"
+#include "server/embree_scene.h"
+#include "server/reference/media_path_tracer.h"
+#include "shared/image.h"
+#include "shared/medium.h"
+#include "shared/scene.h"
+
+namespace lw::media {
+namespace {
+
+constexpr int kWidth = 96;
+constexpr int kHeight = 72;
+const uint32_t MediaPathSettingsDefaultEvents = reference::MediaPathSettings{}.maxScatterEvents;
+
+gl::EglContext* context() {
+    static std::unique_ptr<gl::EglContext> ctx = [] {
+        std::string error;
+        auto c = gl::EglContext::createHeadless(gl::Api::Gl45Core, error);
+        if (!c) std::fprintf(stderr, "no GL 4.5 context: %s\n", error.c_str());
+        return c;
+    }();
+    return ctx.get();
+}
+
+void dump(const Image& image, const std::string& name) {
+    const char* dir = std::getenv("LW_MEDIA_TEST_OUT");
+    if (!dir) return;
+    std::filesystem::create_directories(dir);
+    std::string error;
+    writePfm(std::filesystem::path(dir) / (name + ".pfm"), image, error);
+    writePng(std::filesystem::path(dir) / (name + ".png"), image, 4.0f, error);
+}
+
+// An empty cube of medium, `sizeMeters` on a side (the LPV covers the bounds; no geometry blocks).
+Scene mediumCube(float sizeMeters, const glm::vec3& absorption, const glm::vec3& scattering) {
+    Scene s;
+    s.name = "medium-cube";
+    s.medium = Medium{absorption, scattering, 0.0f};
+    s.bounds.extend(glm::vec3(0.0f));
+    s.bounds.extend(glm::vec3(sizeMeters));
+    return s;
+}
+
+double band0Sum(const std::vector<glm::vec4>& v, bool absolute) {
+    double s = 0.0;
+    for (const glm::vec4& t : v) s += absolute ? std::abs(double(t.x)) : double(t.x);
+    return s;
+}
+
+bool allFinite(const std::vector<glm::vec4>& v) {
+    for (const glm::vec4& t : v)
+        if (!std::isfinite(t.x) || !std::isfinite(t.y) || !std::isfinite(t.z) || !std::isfinite(t.w)) return false;
+    return true;
+}
+
+bool allFinite(const Image& image) {
+    for (const glm::vec3& p : image.pixels)
+        if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) return false;
+    return true;
+}
+
+void addQuad(Scene& s, const glm::vec3& corner, const glm::vec3& u, const glm::vec3& v) {
+    Mesh m;
+    m.name = "quad" + std::to_string(s.meshes.size());
+    const glm::vec3 n = glm::normalize(glm::cross(u, v));
+    m.positions = {corner, corner + u, corner + u + v, corner + v};
+    m.normals = {n, n, n, n};
+    m.indices = {0, 1, 2, 0, 2, 3};
+    for (const glm::vec3& p : m.positions) s.bounds.extend(p);
+    s.meshes.push_back(m);
+}
+
+// A closed 6 x 4 x 6 m room full of medium (optical thickness ~1.5-3 across), a spot light under the
+// ceiling aiming down past a 1.4 m plate that shadows part of its cone, the camera in a corner.
+Scene roomScene() {
+    Scene s;
+    s.name = "lpv-room";
+    s.materials.push_back(Material{});
+    const float w = 3.0f, h = 4.0f;
+    addQuad(s, {-w, 0, -w}, {0, 0, 2 * w}, {2 * w, 0, 0});  // floor
+    addQuad(s, {-w, h, -w}, {2 * w, 0, 0}, {0, 0, 2 * w});  // ceiling
+    addQuad(s, {-w, 0, -w}, {2 * w, 0, 0}, {0, h, 0});      // walls
+    addQuad(s, {-w, 0, w}, {0, h, 0}, {2 * w, 0, 0});
+    addQuad(s, {-w, 0, -w}, {0, h, 0}, {0, 0, 2 * w});
+    addQuad(s, {w, 0, -w}, {0, 0, 2 * w}, {0, h, 0});
+    addQuad(s, {0.2f, 2.2f, -0.7f}, {0, 0, 1.4f}, {1.4f, 0, 0});  // plate
+    SceneLight sl;
+    sl.name = "spot";
+    sl.castsVolumetricShadows = true;
+    sl.light.type = LightType::Spot;
+    sl.light.position = {0.3f, 3.7f, 0.0f};
+    sl.light.direction = {0.0f, -1.0f, 0.0f};
+    sl.light.intensity = glm::vec3(60.0f, 50.0f, 40.0f);
+    sl.light.rangeMeters = 10.0f;
+    sl.light.cosOuter = std::cos(0.6f);
+    sl.light.cosInner = std::cos(0.55f);
+    s.lights.push_back(sl);
+    s.medium = Medium{glm::vec3(0.05f), glm::vec3(0.45f, 0.35f, 0.25f), 0.0f};
+    s.camera.position = {2.7f, 1.8f, 2.7f};
+    s.camera.target = {-0.5f, 1.6f, -0.5f};
+    s.camera.yfovRadians = 1.2f;
+    return s;
+}
+
+class LpvGpu : public ::testing::Test {
+protected:
+    void SetUp() override {
+        if (!context()) GTEST_SKIP() << "no GL 4.5 core context";
+    }
+};
+
+TEST_F(LpvGpu, SceneDecidesWhatIsAllocated) {
+    Scene s = mediumCube(4.0f, glm::vec3(0.1f), glm::vec3(0.1f));
+    s.medium.reset();
+    std::string error;
+    EXPECT_EQ(LightPropagationVolume::create(s, LpvSettings{}, error), nullptr);
+    EXPECT_TRUE(error.empty()) << error;
+    s.medium = Medium{glm::vec3(0.1f), glm::vec3(0.1f), 0.0f};
+    LpvSettings bad;
+    bad.resolution = 1;
+    EXPECT_EQ(LightPropagationVolume::create(s, bad, error), nullptr);
+    EXPECT_FALSE(error.empty());
+    LpvSettings settings;
+    settings.resolution = 16;
+    auto lpv = LightPropagationVolume::create(s, settings, error);
+    ASSERT_NE(lpv, nullptr) << error;
+    EXPECT_EQ(lpv->dims(), glm::ivec3(16));
+    EXPECT_GT(lpv->gpuBytes(), 0u);
+}
+
+TEST_F(LpvGpu, FaceConstantsPartitionTheSphere) {
+    // Six faces of band 0 are the whole sphere's 2 sqrt(pi); the cosine over one face lies between the
+    // cosine-weighted hemisphere (pi) and the cone of equal solid angle (pi sin^2 of its half angle).
+    const LpvFaceConstants k = lpvFaceConstants();
+    EXPECT_NEAR(6.0 * k.a, 2.0 * std::sqrt(std::numbers::pi), 1e-5);
+    const double cosIntegral = k.b / std::sqrt(3.0 / (4.0 * std::numbers::pi));
+    const double coneHalfAngle = std::acos(1.0 - 2.0 / 6.0);  // solid angle 4 pi / 6
+    EXPECT_LT(cosIntegral, std::numbers::pi * std::sin(coneHalfAngle) * std::sin(coneHalfAngle));
+    EXPECT_GT(cosIntegral, 0.9 * std::numbers::pi * std::sin(coneHalfAngle) * std::sin(coneHalfAngle));
+}
+
+TEST_F(LpvGpu, PropagationNeverGainsEnergy) {
+    LpvSettings settings;
+    settings.resolution = 16;
+    std::string error;
+    // Vacuum (no medium coefficients): energy is conserved exactly until it reaches the border.
+    {
+        auto lpv = LightPropagationVolume::create(mediumCube(16.0f, glm::vec3(0.0f), glm::vec3(0.0f)), settings, error);
+        ASSERT_NE(lpv, nullptr) << error;
+        lpv->seedPoint(glm::vec3(8.5f), glm::vec3(1.0f, 2.0f, 3.0f));
+        const double e0 = band0Sum(lpv->readState(), false);
+        for (int step = 0; step < 6; ++step) {
+            lpv->propagate(1);
+            EXPECT_NEAR(band0Sum(lpv->readState(), false), e0, 1e-5 * e0) << "step " << step;
+        }
+    }
+    // Purely absorbing: every step loses at least the absorbed exp(-sigma_a h) share, never gains, and
+    // nothing goes negative (a positive scheme).
+    for (float sigmaA : {0.1f, 3.0f}) {
+        auto lpv = LightPropagationVolume::create(mediumCube(16.0f, glm::vec3(sigmaA), glm::vec3(0.0f)), settings, error);
+        ASSERT_NE(lpv, nullptr) << error;
+        lpv->seedPoint(glm::vec3(8.5f), glm::vec3(1.0f));
+        lpv->seedPoint(glm::vec3(2.5f, 13.5f, 7.5f), glm::vec3(0.5f));
+        double previous = band0Sum(lpv->readState(), false);
+        for (int step = 0; step < 24; ++step) {
+            lpv->propagate(1);
+            const std::vector<glm::vec4> state = lpv->readState();
+            const double e = band0Sum(state, false);
+            EXPECT_LE(e, previous * std::exp(-double(sigmaA)) * (1.0 + 1e-5)) << "sigma_a " << sigmaA << ", step " << step;
+            EXPECT_NEAR(band0Sum(state, true), e, 1e-6 * previous) << "negative band 0";
+            previous = e;
+        }
+    }
+}
+
+TEST_F(LpvGpu, WallVoxelisedIntoFacesBlocksTheFlux) {
+    // A wall across the whole cube at x = 8.7 m goes to the nearest faces, those between cells 8 and 9
+    // (x = 9 m): they are covered to the voxeliser's ~2 %, the others untouched, and light seeded on
+    // one side hardly reaches the other, while without the wall a good part of it does.
+    Scene s = mediumCube(16.0f, glm::vec3(0.01f), glm::vec3(0.1f));
+    addQuad(s, {8.7f, -1.0f, -1.0f}, {0.0f, 18.0f, 0.0f}, {0.0f, 0.0f, 18.0f});
+    s.bounds = Bounds{};
+    s.bounds.extend(glm::vec3(0.0f));
+    s.bounds.extend(glm::vec3(16.0f));
+    LpvSettings settings;
+    settings.resolution = 16;
+    std::string error;
+    auto walled = LightPropagationVolume::create(s, settings, error);
+    ASSERT_NE(walled, nullptr) << error;
+    const std::vector<glm::vec4> occ = walled->readOcclusion();
+    double covered = 0.0;
+    for (int z = 0; z < 16; ++z)
+        for (int y = 0; y < 16; ++y) {
+            EXPECT_NEAR(occ[(size_t(z) * 16 + y) * 16 + 8].x, 1.0f, 0.03f) << y << " " << z;
+            for (int x = 0; x < 16; ++x) covered += double(occ[(size_t(z) * 16 + y) * 16 + x].x) + occ[(size_t(z) * 16 + y) * 16 + x].y +
+                                                    occ[(size_t(z) * 16 + y) * 16 + x].z;
+        }
+    EXPECT_NEAR(covered, 256.0, 256.0 * 0.02);  // the 16 x 16 faces of x = 8|9 and nothing else
+    s.meshes.clear();
+    auto open = LightPropagationVolume::create(s, settings, error);
+    ASSERT_NE(open, nullptr) << error;
+    for (LightPropagationVolume* v : {walled.get(), open.get()}) {
+        v->seedPoint(glm::vec3(5.5f, 8.5f, 8.5f), glm::vec3(1.0f));
+        v->propagate(20);
+    }
+    const std::vector<glm::vec4> a = walled->readAccumulated(), b = open->readAccumulated();
+    double beyondWalled = 0.0, beyondOpen = 0.0, nearWalled = 0.0, nearOpen = 0.0;
+    for (int z = 0; z < 16; ++z)
+        for (int y = 0; y < 16; ++y)
+            for (int x = 0; x < 16; ++x) {
+                const glm::ivec3 c(x, y, z);
+                (x >= 9 ? beyondWalled : nearWalled) += walled->fluence(a, c, 0);
+                (x >= 9 ? beyondOpen : nearOpen) += open->fluence(b, c, 0);
+            }
+    std::printf("beyond the wall / before it: %.4f with the wall, %.4f without\n", beyondWalled / nearWalled, beyondOpen / nearOpen);
+    EXPECT_GT(beyondOpen, 0.05 * nearOpen);
+    EXPECT_LT(beyondWalled, 0.02 * beyondOpen);
+    EXPECT_LE(nearWalled, nearOpen);  // blockers absorb (no surface bounce yet): they never add light
+}
+
+TEST_F(LpvGpu, StiffMediumStaysBoundedWhereTheNaiveStepBlowsUp) {
+    // beta h = 8 (h = 1 m): the explicit step multiplies band 0 by 1 - sigma_a h = -1 and band 1 by
+    // 1 - beta h = -7; the exponential integrator by exp(-2) and exp(-8).
+    const Scene stiff = mediumCube(16.0f, glm::vec3(2.0f), glm::vec3(6.0f));
+    std::string error;
+    LpvSettings settings;
+    settings.resolution = 16;
+    auto lpv = LightPropagationVolume::create(stiff, settings, error);
+    ASSERT_NE(lpv, nullptr) << error;
+    settings.integrator = LpvIntegrator::NaiveExplicit;
+    auto naive = LightPropagationVolume::create(stiff, settings, error);
+    ASSERT_NE(naive, nullptr) << error;
+    for (LightPropagationVolume* v : {lpv.get(), naive.get()}) v->seedPoint(glm::vec3(8.5f), glm::vec3(1.0f));
+    const double e0 = band0Sum(lpv->readState(), false);
+    lpv->propagate(30);
+    naive->propagate(30);
+    const std::vector<glm::vec4> good = lpv->readState(), goodAccum = lpv->readAccumulated(), bad = naive->readState();
+    EXPECT_TRUE(allFinite(good));
+    EXPECT_TRUE(allFinite(goodAccum));
+    EXPECT_LE(band0Sum(good, true), e0);
+    // Bounded: the accumulated energy is at most the geometric series of the per-step absorption.
+    EXPECT_LE(band0Sum(goodAccum, true), e0 / (1.0 - std::exp(-2.0)) * (1.0 + 1e-5));
+    const double badSum = band0Sum(bad, true);
+    std::printf("stiff beta h = 8, 30 steps: exponential |E| / E0 = %.3g, naive explicit %.3g\n",
+                band0Sum(good, true) / e0, badSum / e0);
+    EXPECT_TRUE(!std::isfinite(badSum) || badSum > 1e3 * e0) << "the naive step should blow up: " << badSum / e0;
+}
+
+TEST_F(LpvGpu, PointSeedApproachesDiffusionFalloff) {
+    // A point source of power P in an infinite, dense, nearly conservative medium: the diffusion
+    // approximation of the RTE gives the fluence phi(r) = 3 beta P exp(-kappa r) / (4 pi r),
+    // kappa = sqrt(3 sigma_a beta) (isotropic phase). beta h = 4 (stiff: without the diffusion-rate
+    // streaming of lpv.h the grid would diffuse twice as fast), albedo 0.995: kappa h ~ 0.5, so the
+    // falloff is resolved over the cells 2..5 away. Tolerance 20 %: the grid's screened Green's function
+    // sits above the continuum's near the source (1.18 at r = 2, 1.05 at 5, same numbers from the
+    // lattice random walk the step reduces to) and the vacuum border 3 cells past r = 5 pulls down;
+    // streaming everything every step gives 0.77 at r = 2.
+    const float h = 1.0f;
+    const glm::vec3 sa(0.02f), ss(3.98f);
+    const Scene dense = mediumCube(16.0f * h, sa, ss);
+    std::string error;
+    LpvSettings settings;
+    settings.resolution = 16;
+    auto lpv = LightPropagationVolume::create(dense, settings, error);
+    ASSERT_NE(lpv, nullptr) << error;
+    const glm::ivec3 src(8);
+    const float power = 1.0f;
+    lpv->seedPoint((glm::vec3(src) + 0.5f) * h, glm::vec3(power));
+    lpv->propagate(500);  // the slowest mode decays by exp(-0.02) per step: converged to ~5e-5
+    const std::vector<glm::vec4> accum = lpv->readAccumulated();
+    ASSERT_TRUE(allFinite(accum));
+    const double beta = sa.x + ss.x, kappa = std::sqrt(3.0 * sa.x * beta);
+    const glm::ivec3 axes[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+    for (int r = 2; r <= 5; ++r) {
+        const double analytic = 3.0 * beta * power * std::exp(-kappa * r * h) / (4.0 * std::numbers::pi * r * h);
+        for (const glm::ivec3& a : axes) {
+            const double phi = lpv->fluence(accum, src + r * a, 0);
+            EXPECT_NEAR(phi / analytic, 1.0, 0.2) << "r = " << r << " cells along (" << a.x << "," << a.y << "," << a.z << ")";
+        }
+        std::printf("diffusion r = %d: LPV %.4g, analytic %.4g (ratio %.3f)\n", r, lpv->fluence(accum, src + r * axes[0], 0),
+                    analytic, lpv->fluence(accum, src + r * axes[0], 0) / analytic);
+    }
+    // Off axis too (the diagonal (2, 2, 1), r = 3), so the grid's anisotropy is within the tolerance.
+    const double analytic3 = 3.0 * beta * power * std::exp(-kappa * 3.0 * h) / (4.0 * std::numbers::pi * 3.0 * h);
+    EXPECT_NEAR(lpv->fluence(accum, src + glm::ivec3(2, 2, 1), 0) / analytic3, 1.0, 0.2);
+}
+
+Image renderLpv(const Scene& scene, const LpvSettings& settings, const std::string& name, double* seconds = nullptr) {
+    std::string error;
+    VolumetricSettings vs;
+    vs.shadowMapSize = 256;
+    auto volumes = VolumetricRenderer::create(scene, vs, error);
+    EXPECT_NE(volumes, nullptr) << error;
+    auto lpv = LightPropagationVolume::create(scene, settings, error);
+    EXPECT_NE(lpv, nullptr) << error;
+    if (!volumes || !lpv) return Image(kWidth, kHeight);
+    gl::RenderTarget target = gl::RenderTarget::create(kWidth, kHeight, true, error);
+    EXPECT_TRUE(target && target.isFloat()) << error;
+    const float zero[4] = {0, 0, 0, 0};
+    glClearNamedFramebufferfv(target.framebuffer(), GL_COLOR, 0, zero);
+    const auto t0 = std::chrono::steady_clock::now();
+    volumes->renderSceneDistance(scene.camera, kWidth, kHeight);
+    volumes->renderShadowMaps(scene.lightsAt(0.0));
+    lpv->update(*volumes);
+    lpv->renderMediumScattering(*volumes, scene.camera, target.framebuffer(), kWidth, kHeight);
+    EXPECT_EQ(glGetError(), GLenum(GL_NO_ERROR));
+    Image image = target.readLinear();
+    if (seconds) *seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    dump(image, name);
+    return image;
+}
+
+// Block means over b x b pixels: the LPV is a low-frequency estimate, and the reference's noise at a
+// few samples per pixel averages out over a block.
+Image blocks(const Image& image, int b) {
+    Image out(image.width / b, image.height / b);
+    for (int y = 0; y < out.height; ++y)
+        for (int x = 0; x < out.width; ++x) {
+            glm::dvec3 s(0.0);
+            for (int j = 0; j < b; ++j)
+                for (int i = 0; i < b; ++i) s += glm::dvec3(image.at(x * b + i, y * b + j));
+            out.at(x, y) = glm::vec3(s / double(b * b));
+        }
+    return out;
+}
+
+double relativeL1(const Image& a, const Image& reference) {
+    double num = 0.0, den = 0.0;
+    for (size_t i = 0; i < a.pixels.size(); ++i) {
+        const glm::vec3 d = glm::abs(a.pixels[i] - reference.pixels[i]);
+        num += double(d.x) + d.y + d.z;
+        den += double(reference.pixels[i].x) + reference.pixels[i].y + reference.pixels[i].z;
+    }
+    return den > 0.0 ? num / den : num;
+}
+
+double total(const Image& image) {
+    double s = 0.0;
+    for (const glm::vec3& p : image.pixels) s += double(p.x) + p.y + p.z;
+    return s;
+}
+
+TEST_F(LpvGpu, MultipleScatteringMatchesPathTracer) {
+    const Scene scene = roomScene();
+    const EmbreeScene embree(scene);
+    // Reference multiple scattering in the medium: all scattering orders minus the first, the same
+    // sample keys for both so every path's single-scattering prefix cancels; medium only (the LPV's
+    // surfaces only block: no surface bounce yet).
+    reference::MediaPathSettings ps;
+    ps.width = kWidth;
+    ps.height = kHeight;
+    ps.samplesPerPixel = 1024;
+    ps.surfaceBounces = false;
+    ps.seed = 7;
+    const auto t0 = std::chrono::steady_clock::now();
+    Image all = reference::renderMediaPaths(scene, embree, scene.lightsAt(0.0), scene.camera, ps);
+    ps.maxScatterEvents = 1;
+    const Image single = reference::renderMediaPaths(scene, embree, scene.lightsAt(0.0), scene.camera, ps);
+    for (size_t i = 0; i < all.pixels.size(); ++i) all.pixels[i] -= single.pixels[i];
+    const double refSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    dump(all, "lpv_room_reference_ms");
+    dump(single, "lpv_room_reference_single");
+    ASSERT_GT(total(all), 0.0);
+    // The reference's own noise: another seed's estimate at a quarter of the samples against it.
+    ps.seed = 8;
+    ps.samplesPerPixel /= 4;
+    ps.maxScatterEvents = MediaPathSettingsDefaultEvents;
+    Image other = reference::renderMediaPaths(scene, embree, scene.lightsAt(0.0), scene.camera, ps);
+    ps.maxScatterEvents = 1;
+    const Image otherSingle = reference::renderMediaPaths(scene, embree, scene.lightsAt(0.0), scene.camera, ps);
+    for (size_t i = 0; i < other.pixels.size(); ++i) other.pixels[i] -= otherSingle.pixels[i];
+    const double noise = relativeL1(blocks(other, 8), blocks(all, 8));
+
+    // 16 steps at 16^3: light crosses the grid once. Fewer steps cut multiple scattering short (8: total
+    // 0.62 of the reference); many more overshoot (64: 1.7), because the 2-band kinetic step carries a
+    // beam forward at ~0.4 cells per step on average (the SH lobe's spread), so light that a straight
+    // path takes out of this optically thin room lingers in the grid; the sweep below prints both.
+    LpvSettings settings;
+    settings.resolution = 16;
+    settings.iterations = 16;
+    double lpvSeconds = 0.0;
+    const Image lpv = renderLpv(scene, settings, "lpv_room_ms", &lpvSeconds);
+    ASSERT_TRUE(allFinite(lpv));
+    const double err = relativeL1(blocks(lpv, 8), blocks(all, 8)), ratio = total(lpv) / total(all);
+    for (int iterations : {8, 32, 64}) {
+        settings.iterations = iterations;
+        const Image sweep = renderLpv(scene, settings, "lpv_room_sweep");
+        std::printf("  %2d steps: rel. L1 (8x8 blocks) %.3f, total ratio %.3f\n", iterations,
+                    relativeL1(blocks(sweep, 8), blocks(all, 8)), total(sweep) / total(all));
+    }
+    settings.iterations = 0;
+    const Image seedOnly = renderLpv(scene, settings, "lpv_room_seed_only");
+    const double errSeed = relativeL1(blocks(seedOnly, 8), blocks(all, 8));
+    std::printf("room 96x72, LPV 16^3 x 16 steps: rel. L1 (8x8 blocks) %.3f, total ratio %.3f, seed only %.3f; "
+                "multiple / single scattering %.3f; a 256-spp estimate differs by %.3f (reference %.1f s, LPV %.2f s)\n",
+                err, ratio, errSeed, total(all) / total(single), noise, refSeconds, lpvSeconds);
+    // Measured 0.28 and 1.06 at 1024 spp, where two 1024-spp reference estimates differ by 0.17 (8x8
+    // blocks): next-event estimation towards the point light has a heavy tail in this small room.
+    EXPECT_LT(err, 0.35);
+    EXPECT_NEAR(ratio, 1.0, 0.25);
+    EXPECT_GT(errSeed, err + 0.1);  // the propagation is what gets it right
+}
+
+}  // namespace
+}  // namespace lw::media
