@@ -23,6 +23,20 @@ constexpr size_t kMaxCachedUpdates = 16;
 
 }  // namespace
 
+protocol::Bounds quantizationBoundsFor(const Scene& scene) {
+    Bounds b = scene.bounds;
+    for (const auto& l : scene.lights) {
+        if (!l.light.isLocal()) continue;
+        b.extend(l.light.position);
+        if (l.animation.orbit) {
+            b.extend(l.animation.orbitCenter - glm::vec3(l.animation.orbitRadius));
+            b.extend(l.animation.orbitCenter + glm::vec3(l.animation.orbitRadius));
+        }
+    }
+    const glm::vec3 margin = 0.01f * b.extent() + glm::vec3(1e-3f);
+    return {b.min - margin, b.max + margin};
+}
+
 UpdateEncoding encodingFor(uint32_t capabilities) {
     return {(capabilities & protocol::kCapabilityPositionDelta) != 0, (capabilities & protocol::kCapabilityMultipart) != 0,
             (capabilities & protocol::kCapabilityZstd) != 0, (capabilities & protocol::kCapabilityFieldDeltas) != 0};

@@ -15,6 +15,7 @@
 
 #include "protocol/messages.h"
 #include "shared/light.h"
+#include "shared/scene.h"
 
 namespace lw {
 
@@ -36,6 +37,10 @@ struct EncodedUpdate {
     size_t bytes = 0;  // all frames together
     std::vector<std::shared_ptr<const std::vector<uint8_t>>> frames;
 };
+
+// The bounds light positions are quantised in: every light at every time, not only the geometry, since
+// animated lights can leave the geometry's box (protocol/quantize.h clamps), plus a 1 % margin.
+protocol::Bounds quantizationBoundsFor(const Scene& scene);
 
 class LightState {
 public:

@@ -63,21 +63,6 @@ long residentKiB() {
     return -1;
 }
 
-// Light positions are quantised in these bounds, so they must hold every light at every time, not
-// only the geometry: animated lights can leave the geometry's box (protocol/quantize.h clamps).
-lw::protocol::Bounds quantizationBounds(const lw::Scene& scene) {
-    lw::Bounds b = scene.bounds;
-    for (const auto& l : scene.lights) {
-        if (!l.light.isLocal()) continue;
-        b.extend(l.light.position);
-        if (l.animation.orbit) {
-            b.extend(l.animation.orbitCenter - glm::vec3(l.animation.orbitRadius));
-            b.extend(l.animation.orbitCenter + glm::vec3(l.animation.orbitRadius));
-        }
-    }
-    const glm::vec3 margin = 0.01f * b.extent() + glm::vec3(1e-3f);
-    return {b.min - margin, b.max + margin};
-}
 
 int run(const Options& opt, lw::Daemon& daemon) {
     using namespace lw;
@@ -92,7 +77,7 @@ int run(const Options& opt, lw::Daemon& daemon) {
     LightingSolver solver(scene, settings);
     log::info("embree BVH built in {:.1f} ms", solver.embree().buildMilliseconds());
 
-    LightState state(protocol::QuantizationContext{quantizationBounds(scene)});
+    LightState state(protocol::QuantizationContext{quantizationBoundsFor(scene)});
     const auto clock0 = std::chrono::steady_clock::now();
     TickStats first;
     state.replace(solver.update(0.0, first));

@@ -38,20 +38,6 @@ double threadCpuSeconds() {
     return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
-protocol::Bounds boundsFor(const Scene& scene) {
-    // As the server does (server/main.cpp quantizationBounds): geometry plus orbits, 1 % margin.
-    Bounds b = scene.bounds;
-    for (const auto& l : scene.lights) {
-        if (!l.light.isLocal()) continue;
-        b.extend(l.light.position);
-        if (l.animation.orbit) {
-            b.extend(l.animation.orbitCenter - glm::vec3(l.animation.orbitRadius));
-            b.extend(l.animation.orbitCenter + glm::vec3(l.animation.orbitRadius));
-        }
-    }
-    const glm::vec3 margin = 0.01f * b.extent() + glm::vec3(1e-3f);
-    return {b.min - margin, b.max + margin};
-}
 
 std::vector<std::vector<Light>> solveTicks(const Scene& scene, uint32_t vpls, int ticks, double hz) {
     VplSettings settings;
@@ -242,7 +228,7 @@ int main(int argc, char** argv) {
     lw::log::setLevel(lw::log::Level::Error);  // 1000 sessions closing at the end would each warn
     constexpr double kHz = 10.0;
     Scene scene = loadScene(std::string(LIGHTWIRE_SCENES_DIR) + "/" + sceneName + "/" + sceneName + ".gltf");
-    const protocol::Bounds bounds = boundsFor(scene);
+    const protocol::Bounds bounds = quantizationBoundsFor(scene);
 
     Scene still = scene;
     for (auto& l : still.lights) l.animation = {};
@@ -261,7 +247,7 @@ int main(int argc, char** argv) {
         l.animation.orbitPeriodSeconds = 10.0f;
     }
     Scene allMovingBounds = allMoving;
-    wireTable("all lights moving", solveTicks(allMoving, vpls, ticks, kHz), boundsFor(allMovingBounds), kHz);
+    wireTable("all lights moving", solveTicks(allMoving, vpls, ticks, kHz), quantizationBoundsFor(allMovingBounds), kHz);
 
     if (clients > 0) cpuTable(oneMoving, bounds, clients, kHz);
     return 0;

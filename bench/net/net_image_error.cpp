@@ -56,20 +56,6 @@ std::vector<std::string> splitList(const std::string& text) {
     return out;
 }
 
-// As lightwire-server does (server/main.cpp quantizationBounds): geometry plus orbits, 1 % margin.
-protocol::Bounds quantizationBounds(const Scene& scene) {
-    Bounds b = scene.bounds;
-    for (const auto& l : scene.lights) {
-        if (!l.light.isLocal()) continue;
-        b.extend(l.light.position);
-        if (l.animation.orbit) {
-            b.extend(l.animation.orbitCenter - glm::vec3(l.animation.orbitRadius));
-            b.extend(l.animation.orbitCenter + glm::vec3(l.animation.orbitRadius));
-        }
-    }
-    const glm::vec3 margin = 0.01f * b.extent() + glm::vec3(1e-3f);
-    return {b.min - margin, b.max + margin};
-}
 
 struct ImageError {
     double relMse = 0.0;
@@ -164,7 +150,7 @@ bool clientImage(const std::string& scenePath, const std::string& server, size_t
 int runScene(const std::string& name, const Options& opt) {
     const std::string path = std::string(LIGHTWIRE_SCENES_DIR) + "/" + name + "/" + name + ".gltf";
     const Scene scene = loadScene(path);
-    const protocol::QuantizationContext ctx{quantizationBounds(scene)};
+    const protocol::QuantizationContext ctx{quantizationBoundsFor(scene)};
 
     const std::vector<Light> full = solve(scene, opt.vpls);
     const std::vector<Light> dense = solve(scene, opt.vpls * opt.denseFactor);
