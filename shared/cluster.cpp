@@ -121,6 +121,7 @@ void ClusterGrid::finish() {
     sidePlanes_[2] = glm::normalize(glm::vec3(0.0f, 1.0f, -tanHalfY_));
     sidePlanes_[3] = glm::normalize(glm::vec3(0.0f, -1.0f, -tanHalfY_));
     boxes_.resize(clusterCount_);
+    boxSpheres_.resize(clusterCount_);
     for (uint32_t i = 0; i < clusterCount_; ++i) {
         const ClusterCoord cc = coordOf(i);
         const float d0 = sliceBegin(cc.cascade, cc.slice);
@@ -131,11 +132,12 @@ void ClusterGrid::finish() {
         b.min = glm::vec3(std::min(x0 * d0, x0 * d1), std::min(y0 * d0, y0 * d1), -d1);
         b.max = glm::vec3(std::max(x1 * d0, x1 * d1), std::max(y1 * d0, y1 * d1), -d0);
         boxes_[i] = b;
+        boxSpheres_[i] = glm::vec4(0.5f * (b.min + b.max), 0.5f * glm::length(b.max - b.min));
     }
 }
 
 size_t ClusterGrid::cpuBytes() const {
-    return cascades_.capacity() * sizeof(Cascade) + boxes_.capacity() * sizeof(ViewBox) +
+    return cascades_.capacity() * sizeof(Cascade) + boxes_.capacity() * sizeof(ViewBox) + boxSpheres_.capacity() * sizeof(glm::vec4) +
            (slopeX_.capacity() + slopeY_.capacity() + invNormX_.capacity() + invNormY_.capacity()) * sizeof(float) +
            (firstEdgeX_.capacity() + firstEdgeY_.capacity() + firstSlice_.capacity()) * sizeof(uint32_t) +
            (sliceDepth_.capacity() + sliceInvDepth_.capacity()) * sizeof(float);
@@ -247,19 +249,6 @@ bool sphereOverlapsBox(const glm::vec3& center, float radius, const ViewBox& box
     const glm::vec3 closest = glm::clamp(center, box.min, box.max);
     const glm::vec3 d = center - closest;
     return glm::dot(d, d) <= radius * radius;
-}
-
-// Bart Wronski's cone test ("Cull that cone!", 2017), conservative for any sphere.
-bool coneOverlapsSphere(const glm::vec3& apex, const glm::vec3& axis, float cosHalf, float sinHalf, float range,
-                        const glm::vec3& sphereCenter, float sphereRadius) {
-    const glm::vec3 v = sphereCenter - apex;
-    const float lenSq = glm::dot(v, v);
-    const float v1 = glm::dot(v, axis);
-    const float distanceClosest = cosHalf * std::sqrt(std::max(lenSq - v1 * v1, 0.0f)) - v1 * sinHalf;
-    const bool angleCull = distanceClosest > sphereRadius;
-    const bool frontCull = v1 > sphereRadius + range;
-    const bool backCull = v1 < -sphereRadius;
-    return !(angleCull || frontCull || backCull);
 }
 
 bool halfSpaceOverlapsBox(const glm::vec3& planePoint, const glm::vec3& normal, const ViewBox& box) {

@@ -13,6 +13,8 @@
 // Spaces: view space is glm::lookAt's (right-handed, the camera looks down -z). "Depth" is -z_view in
 // metres, always positive in front of the camera. Pixel coordinates are gl_FragCoord's: x from the left,
 // y from the bottom, pixel centres at +0.5.
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -110,6 +112,8 @@ public:
 
     // View-space box of every cluster, built with the grid (the per-cluster cone and half-space tests).
     const std::vector<ViewBox>& boxes() const { return boxes_; }
+    // Each box's bounding sphere (centre, radius), for the spot lights' per-cluster cone test.
+    const std::vector<glm::vec4>& boxSpheres() const { return boxSpheres_; }
     // Tile-edge planes through the eye, per cascade: edge e of cascade c is at ndc slope
     // edgeSlopeX()[firstEdgeX(c) + e] = ndc * tanHalfX, with 1 / sqrt(1 + slope^2) beside it.
     const std::vector<float>& edgeSlopesX() const { return slopeX_; }
@@ -133,6 +137,7 @@ private:
     ClusterView view_;
     std::vector<Cascade> cascades_;
     std::vector<ViewBox> boxes_;
+    std::vector<glm::vec4> boxSpheres_;
     std::vector<float> slopeX_, slopeY_, invNormX_, invNormY_;
     std::vector<uint32_t> firstEdgeX_, firstEdgeY_;
     std::vector<float> sliceDepth_, sliceInvDepth_;
@@ -162,8 +167,19 @@ ViewLight toViewLight(const Light& light, const glm::mat4& viewFromWorld);
 // box can receive light. Sphere: exact sphere-box distance. Spot: the cone test against the box's
 // bounding sphere. VPL: the half-space in front of its surface (the cosine lobe is zero behind it).
 bool sphereOverlapsBox(const glm::vec3& center, float radius, const ViewBox& box);
-bool coneOverlapsSphere(const glm::vec3& apex, const glm::vec3& axis, float cosHalf, float sinHalf, float range,
-                        const glm::vec3& sphereCenter, float sphereRadius);
+// Bart Wronski's cone test ("Cull that cone!", 2017), conservative for any sphere. Inline: the spot
+// lights' assignment runs it once per candidate cluster.
+inline bool coneOverlapsSphere(const glm::vec3& apex, const glm::vec3& axis, float cosHalf, float sinHalf, float range,
+                               const glm::vec3& sphereCenter, float sphereRadius) {
+    const glm::vec3 v = sphereCenter - apex;
+    const float lenSq = glm::dot(v, v);
+    const float v1 = glm::dot(v, axis);
+    const float distanceClosest = cosHalf * std::sqrt(std::max(lenSq - v1 * v1, 0.0f)) - v1 * sinHalf;
+    const bool angleCull = distanceClosest > sphereRadius;
+    const bool frontCull = v1 > sphereRadius + range;
+    const bool backCull = v1 < -sphereRadius;
+    return !(angleCull || frontCull || backCull);
+}
 bool halfSpaceOverlapsBox(const glm::vec3& planePoint, const glm::vec3& normal, const ViewBox& box);
 bool lightOverlapsBox(const ViewLight& light, const ViewBox& box);
 

@@ -47,15 +47,23 @@ static void runPasses(unsigned workerCount, std::span<const Light> lights, uint3
         const size_t b = std::min(n, w * per), e = std::min(n, b + per);
         wk.spans.clear();
         wk.lightEnds.clear();
-        wk.counts.assign(clusterCount, 0u);
+        // Counted as a difference array (+1 where a run starts, -1 past its end): O(1) per run instead of
+        // per pair, then one running sum over the clusters. Unsigned wrap-around cancels exactly.
+        wk.counts.assign(clusterCount + 1u, 0u);
         uint32_t* counts = wk.counts.data();
         for (size_t i = b; i < e; ++i) {
             traverse(lights[i], [&](uint32_t first, uint32_t count) {
                 wk.spans.push_back(first);
                 wk.spans.push_back(count);
-                for (uint32_t cl = first; cl < first + count; ++cl) ++counts[cl];
+                ++counts[first];
+                --counts[first + count];
             });
             wk.lightEnds.push_back(static_cast<uint32_t>(wk.spans.size()));
+        }
+        uint32_t running = 0;
+        for (uint32_t cl = 0; cl < clusterCount; ++cl) {
+            running += counts[cl];
+            counts[cl] = running;
         }
         sync();
         uint32_t* indices = out.indices.data();
@@ -63,9 +71,11 @@ static void runPasses(unsigned workerCount, std::span<const Light> lights, uint3
         uint32_t at = 0;
         for (size_t i = b; i < e; ++i) {
             const uint32_t end = wk.lightEnds[i - b];
+            const uint32_t light = static_cast<uint32_t>(i);
             for (; at < end; at += 2) {
-                const uint32_t first = spans[at], last = first + spans[at + 1];
-                for (uint32_t cl = first; cl < last; ++cl) indices[counts[cl]++] = static_cast<uint32_t>(i);
+                uint32_t* cursor = counts + spans[at];
+                const uint32_t runLength = spans[at + 1];
+                for (uint32_t k = 0; k < runLength; ++k) indices[cursor[k]++] = light;
             }
         }
     };

@@ -68,7 +68,7 @@ private:
     struct Worker {
         std::vector<uint32_t> spans;       // pass 1: (first cluster, count) runs of each light, light after light
         std::vector<uint32_t> lightEnds;   // end of each light's runs in spans (in uint32 words)
-        std::vector<uint32_t> counts;      // per cluster; becomes the write cursor after the prefix sum
+        std::vector<uint32_t> counts;      // per cluster (+1): run starts minus run ends, then counts, then write cursors
     };
     void finishLists(std::span<const Light> lights, ClusterLists& out, unsigned workers);
     void dropToCapacity(std::span<const Light> lights, ClusterLists& out);
@@ -82,10 +82,11 @@ private:
     AssignStats stats_;
 };
 
-// Visits every cluster a view-space light may reach (sphere stepping through slices, tile rows and
-// tile columns, each step shrinking the sphere to its part inside the slab/wedge; then the cone and
-// half-space tests), as runs of consecutive cluster numbers: visitSpan(firstCluster, count). A row's
-// clusters are consecutive, and all but the spot's cone test keep a row's run in one piece.
+// Visits every cluster a view-space light may reach (sphere stepping through slices and tile rows, each
+// step shrinking the sphere to its part inside the slab/wedge; a row's columns in closed form from the
+// row sphere's tangent planes through the eye and, for a VPL, its surface plane; then the spot's cone
+// test), as runs of consecutive cluster numbers: visitSpan(firstCluster, count). A row's clusters are
+// consecutive, and all but the spot's cone test keep a row's run in one piece.
 template <class Fn>
 void forEachClusterSpan(const ClusterGrid& grid, const ViewLight& light, Fn&& visitSpan);
 // The same, one cluster at a time (tests and the lighting-computation harness).

@@ -272,6 +272,46 @@ TEST(ClusterAssign, ConservativeWithExtremeNearPlane) {
     expectConservative(g, cam, lights, lists, 10, 3000);
 }
 
+// The row traversal's closed forms (tangent slopes of a row's sphere, a VPL's threshold slope behind its
+// surface) against brute force, on the cases where they are ill-conditioned or switch to plane stepping:
+// VPL normals along and nearly along the view axes (|n.x| below and above the switch), spheres reaching
+// the eye's depth, and spheres just grazing tile edges at every scale of depth.
+TEST(ClusterAssign, ConservativeForVplsOfEveryOrientationAndSpheresAtTheEye) {
+    const Camera cam = testCamera();
+    ClusterView v = view1080();
+    v.width = 320;
+    v.height = 180;
+    const ClusterGrid g = ClusterGrid::build(ClusterConfig{}, v);
+    const glm::mat4 worldFromView = glm::inverse(cam.viewFromWorld());
+    std::mt19937 rng(21);
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f), u01(0.0f, 1.0f);
+    const glm::vec3 viewAxes[] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    std::vector<Light> lights;
+    for (int i = 0; i < 600; ++i) {
+        Light l;
+        l.id = static_cast<uint32_t>(i);
+        l.type = i % 5 == 4 ? LightType::Point : LightType::Vpl;
+        l.intensity = glm::vec3(1.0f);
+        // A view-space normal: an axis, an axis tipped by less or more than the 1e-4 switch in x, or random.
+        glm::vec3 nView = viewAxes[i % 3] * (i % 2 ? 1.0f : -1.0f);
+        const int tilt = (i / 6) % 4;
+        if (tilt == 1) nView.x += 5e-5f * u(rng);
+        if (tilt == 2) nView.x += 2e-3f * u(rng);
+        if (tilt == 3) nView = glm::vec3(u(rng), u(rng), u(rng)) + glm::vec3(1e-3f);
+        l.direction = glm::normalize(glm::mat3(worldFromView) * glm::normalize(nView));
+        const float depth = std::exp(std::log(0.06f) + (std::log(60.0f) - std::log(0.06f)) * u01(rng));
+        const glm::vec3 pView = g.viewPosition(u01(rng) * 320.0f, u01(rng) * 180.0f, depth);
+        l.position = glm::vec3(worldFromView * glm::vec4(pView, 1.0f));
+        // Ranges from well inside to past the eye's distance (the sphere reaching depth 0).
+        l.rangeMeters = depth * (i % 4 == 0 ? 1.0f + 0.5f * u01(rng) : 0.02f + 0.6f * u01(rng));
+        lights.push_back(l);
+    }
+    ClusterAssigner assigner(1);
+    ClusterLists lists;
+    assigner.assign(g, cam.viewFromWorld(), lights, lists);
+    expectConservative(g, cam, lights, lists, 22, 6000);
+}
+
 TEST(ClusterAssign, ThreadCountDoesNotChangeTheLists) {
     const Camera cam = testCamera();
     const ClusterGrid g = ClusterGrid::build(ClusterConfig{}, view1080());
