@@ -15,6 +15,11 @@ set(LIGHTWIRE_MEDIA_SHADERS
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/lpv_seed.comp
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/lpv_propagate.comp
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/lpv_gather.frag
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/lpv_surface.vert
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/lpv_rsm.frag
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/lpv_inject.vert
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/lpv_inject.frag
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/lpv_surface.frag
 )
 
 add_library(lightwire_media STATIC

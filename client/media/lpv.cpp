@@ -20,6 +20,14 @@ constexpr double kBand0Energy = 3.5449077018110318;
 // Two surfaces in one dual cell can project more than a whole face; the shaders clamp nothing, so the
 // occlusion is clamped here (a blocker cannot remove more than all the flux).
 constexpr float kMaxOcclusion = 1.0f;
+// The shadow map's frustum is cut at 80 degrees off the axis (volumetric_renderer.cpp); the RSM shares it.
+constexpr float kMaxHalfAngleRadians = 1.3963f;
+
+// Interleaved scene vertex of the surface-bounce passes: position, normal, albedo.
+struct SurfaceVertex {
+    glm::vec3 position, normal, albedo;
+};
+static_assert(sizeof(SurfaceVertex) == 36, "three tightly packed vec3 attributes");
 
 GLint loc(GLuint program, const char* name) { return glGetUniformLocation(program, name); }
 
@@ -111,6 +119,10 @@ std::unique_ptr<LightPropagationVolume> LightPropagationVolume::create(const Sce
         error = fmt::format("LPV resolution {} must lie in 2..256", settings.resolution);
         return nullptr;
     }
+    if (settings.rsmSize < 1 || settings.rsmSize > 2048) {
+        error = fmt::format("LPV RSM size {} must lie in 1..2048", settings.rsmSize);
+        return nullptr;
+    }
     if (settings.iterations < 0 || settings.seedSamplesPerAxis < 1 || settings.seedSamplesPerAxis > 8 ||
         settings.gatherSteps < 1) {
         error = fmt::format("LPV iterations {} (>= 0), seed samples {} (1..8), gather steps {} (>= 1) out of range",
@@ -143,6 +155,15 @@ std::unique_ptr<LightPropagationVolume> LightPropagationVolume::create(const Sce
     r->gatherProgram_ = gl::compileProgram(kShader_fullscreen_vert, withVersion(kShader_lpv_gather_frag),
                                            "fullscreen.vert+lpv_gather.frag", error);
     if (!r->gatherProgram_) return nullptr;
+    r->rsmProgram_ = gl::compileProgram(withVersion(kShader_lpv_surface_vert), withVersion(kShader_lpv_rsm_frag),
+                                        "lpv_surface.vert+lpv_rsm.frag", error);
+    if (!r->rsmProgram_) return nullptr;
+    r->injectProgram_ = gl::compileProgram(withVersion(kShader_lpv_inject_vert), withVersion(kShader_lpv_inject_frag),
+                                           "lpv_inject.vert+lpv_inject.frag", error);
+    if (!r->injectProgram_) return nullptr;
+    r->surfaceProgram_ = gl::compileProgram(withVersion(kShader_lpv_surface_vert), withVersion(kShader_lpv_surface_frag),
+                                            "lpv_surface.vert+lpv_surface.frag", error);
+    if (!r->surfaceProgram_) return nullptr;
 
     const glm::ivec3 stacked(r->dims_.x, r->dims_.y, 3 * r->dims_.z);
     static_assert(sizeof(glm::vec4) == 16, "RGBA32F texel: band 0 + 3 band-1 coefficients of one channel");
@@ -153,9 +174,41 @@ std::unique_ptr<LightPropagationVolume> LightPropagationVolume::create(const Sce
     }
     const std::vector<glm::vec4> occ = voxelise(scene, r->dims_, r->origin_, h);
     glTextureSubImage3D(r->occlusion_.handle(), 0, 0, 0, 0, r->dims_.x, r->dims_.y, r->dims_.z, GL_RGBA, GL_FLOAT, occ.data());
-    GLuint vao = 0;
-    glCreateVertexArrays(1, &vao);
-    r->emptyVao_ = gl::VertexArray(vao);
+    GLuint vaos[2] = {};
+    glCreateVertexArrays(2, vaos);
+    r->emptyVao_ = gl::VertexArray(vaos[0]);
+    r->sceneVao_ = gl::VertexArray(vaos[1]);
+    // Unindexed triangles: a mesh without normals gets each triangle's own.
+    std::vector<SurfaceVertex> vertices;
+    for (const Mesh& m : scene.meshes) {
+        const glm::vec3 albedo = scene.materials.empty() ? glm::vec3(0.0f)
+                                                         : scene.materials[std::min<size_t>(m.material, scene.materials.size() - 1)].albedo;
+        const bool hasNormals = m.normals.size() == m.positions.size();
+        for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+            const glm::vec3 a = m.positions[m.indices[t]], b = m.positions[m.indices[t + 1]], c = m.positions[m.indices[t + 2]];
+            const glm::vec3 face = glm::cross(b - a, c - a);
+            const glm::vec3 faceNormal = glm::length(face) > 0.0f ? glm::normalize(face) : glm::vec3(0, 1, 0);
+            for (int k = 0; k < 3; ++k)
+                vertices.push_back({m.positions[m.indices[t + k]], hasNormals ? m.normals[m.indices[t + k]] : faceNormal, albedo});
+        }
+    }
+    GLuint buffer = 0;
+    glCreateBuffers(1, &buffer);
+    r->sceneVertices_ = gl::Buffer(buffer);
+    glNamedBufferStorage(buffer, GLsizeiptr(std::max<size_t>(vertices.size(), 1) * sizeof(SurfaceVertex)),
+                         vertices.empty() ? nullptr : vertices.data(), 0);
+    r->sceneVertexCount_ = GLsizei(vertices.size());
+    glVertexArrayVertexBuffer(vaos[1], 0, buffer, 0, sizeof(SurfaceVertex));
+    for (GLuint a = 0; a < 3; ++a) {
+        glEnableVertexArrayAttrib(vaos[1], a);
+        glVertexArrayAttribFormat(vaos[1], a, 3, GL_FLOAT, GL_FALSE, a * 12);
+        glVertexArrayAttribBinding(vaos[1], a, 0);
+    }
+    GLuint fb = 0;
+    glCreateFramebuffers(1, &fb);
+    r->injectFramebuffer_ = gl::Framebuffer(fb);
+    const GLenum both[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
+    glNamedFramebufferDrawBuffers(fb, 2, both);
     r->clear();
     if (const GLenum e = glGetError(); e != GL_NO_ERROR) {
         error = fmt::format("LPV setup: GL error 0x{:x}", e);
@@ -166,7 +219,8 @@ std::unique_ptr<LightPropagationVolume> LightPropagationVolume::create(const Sce
 
 size_t LightPropagationVolume::gpuBytes() const {
     const size_t cells = size_t(dims_.x) * dims_.y * dims_.z;
-    return cells * (3 * 16 * 3 + 16);
+    const size_t rsmTexels = size_t(settings_.rsmSize) * size_t(settings_.rsmSize);
+    return cells * (3 * 16 * 3 + 16) + size_t(sceneVertexCount_) * sizeof(SurfaceVertex) + rsms_.size() * rsmTexels * (3 * 16 + 4);
 }
 
 void LightPropagationVolume::clear() {
@@ -257,10 +311,147 @@ void LightPropagationVolume::propagate(int steps) {
     glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT | GL_TEXTURE_UPDATE_BARRIER_BIT);
 }
 
+void LightPropagationVolume::renderReflectiveShadowMaps(const VolumetricRenderer& volumes) {
+    const int n = settings_.rsmSize;
+    while (rsms_.size() < volumes.volumetricLightCount()) {
+        ReflectiveShadowMap m;
+        GLuint t[3] = {};
+        glCreateTextures(GL_TEXTURE_2D, 3, t);
+        m.position = gl::Texture(t[0]);
+        m.normal = gl::Texture(t[1]);
+        m.flux = gl::Texture(t[2]);
+        GLuint rb = 0, fb = 0;
+        glCreateRenderbuffers(1, &rb);
+        m.depth = gl::Renderbuffer(rb);
+        glNamedRenderbufferStorage(rb, GL_DEPTH_COMPONENT32F, n, n);
+        glCreateFramebuffers(1, &fb);
+        m.framebuffer = gl::Framebuffer(fb);
+        for (int a = 0; a < 3; ++a) {
+            glTextureStorage2D(t[a], 1, GL_RGBA32F, n, n);
+            glTextureParameteri(t[a], GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+            glTextureParameteri(t[a], GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+            glNamedFramebufferTexture(fb, GLenum(GL_COLOR_ATTACHMENT0 + a), t[a], 0);
+        }
+        glNamedFramebufferRenderbuffer(fb, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, rb);
+        const GLenum buffers[3] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
+        glNamedFramebufferDrawBuffers(fb, 3, buffers);
+        rsms_.push_back(std::move(m));
+    }
+    const GLuint p = rsmProgram_.handle();
+    glUseProgram(p);
+    glBindVertexArray(sceneVao_.handle());
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glDisable(GL_BLEND);
+    glDisable(GL_CULL_FACE);  // as the shadow map: the light sees back faces of single-sided walls
+    glViewport(0, 0, n, n);
+    glProgramUniform3fv(p, loc(p, "uBeta"), 1, glm::value_ptr(medium_.extinction()));
+    for (size_t i = 0; i < volumes.volumetricLightCount(); ++i) {
+        const VolumetricRenderer::ShadowView v = volumes.shadowView(i);
+        const Light& l = *v.light;
+        const float halfAngle = std::min(std::acos(std::clamp(l.cosOuter, 0.0f, 1.0f)), kMaxHalfAngleRadians);
+        const float texelSide = 2.0f * std::tan(halfAngle) / float(n);
+        glProgramUniformMatrix4fv(p, loc(p, "uClipFromWorld"), 1, GL_FALSE, glm::value_ptr(v.shadowClipFromWorld));
+        glProgramUniform3fv(p, loc(p, "uLightPosition"), 1, glm::value_ptr(l.position));
+        glProgramUniform3fv(p, loc(p, "uLightAxis"), 1, glm::value_ptr(glm::normalize(l.direction)));
+        glProgramUniform3fv(p, loc(p, "uIntensity"), 1, glm::value_ptr(l.intensity));
+        glProgramUniform1f(p, loc(p, "uCosOuter"), std::max(l.cosOuter, std::cos(kMaxHalfAngleRadians)));
+        glProgramUniform1f(p, loc(p, "uLightRange"), l.rangeMeters);
+        glProgramUniform1f(p, loc(p, "uTexelSolidAngle"), texelSide * texelSide);
+        const GLuint fb = rsms_[i].framebuffer.handle();
+        glBindFramebuffer(GL_FRAMEBUFFER, fb);
+        const float zero[4] = {0, 0, 0, 0};
+        for (GLint a = 0; a < 3; ++a) glClearNamedFramebufferfv(fb, GL_COLOR, a, zero);
+        const float far = 1.0f;
+        glClearNamedFramebufferfv(fb, GL_DEPTH, 0, &far);
+        if (sceneVertexCount_ > 0) glDrawArrays(GL_TRIANGLES, 0, sceneVertexCount_);
+    }
+    glDisable(GL_DEPTH_TEST);
+}
+
+void LightPropagationVolume::seedSurfaceBounce() {
+    const GLuint p = injectProgram_.handle();
+    glUseProgram(p);
+    glProgramUniform3iv(p, loc(p, "uDims"), 1, glm::value_ptr(dims_));
+    glProgramUniform3fv(p, loc(p, "uOrigin"), 1, glm::value_ptr(origin_));
+    glProgramUniform1f(p, loc(p, "uCellSize"), cellSize_);
+    glProgramUniform1i(p, loc(p, "uRsmPosition"), 0);
+    glProgramUniform1i(p, loc(p, "uRsmNormal"), 1);
+    glProgramUniform1i(p, loc(p, "uRsmFlux"), 2);
+    // The seed's image stores must land before blending reads the same texels.
+    glMemoryBarrier(GL_FRAMEBUFFER_BARRIER_BIT | GL_TEXTURE_UPDATE_BARRIER_BIT);
+    const GLuint fb = injectFramebuffer_.handle();
+    glBindFramebuffer(GL_FRAMEBUFFER, fb);
+    glViewport(0, 0, dims_.x, dims_.y);
+    glDisable(GL_DEPTH_TEST);
+    glDisable(GL_CULL_FACE);
+    glEnable(GL_BLEND);
+    glBlendEquation(GL_FUNC_ADD);
+    glBlendFunc(GL_ONE, GL_ONE);
+    glBindVertexArray(emptyVao_.handle());
+    const GLsizei points = GLsizei(settings_.rsmSize) * GLsizei(settings_.rsmSize);
+    for (const ReflectiveShadowMap& m : rsms_) {
+        glBindTextureUnit(0, m.position.handle());
+        glBindTextureUnit(1, m.normal.handle());
+        glBindTextureUnit(2, m.flux.handle());
+        for (int layer = 0; layer < 3 * dims_.z; ++layer) {
+            glNamedFramebufferTextureLayer(fb, GL_COLOR_ATTACHMENT0, state_[current_].handle(), 0, layer);
+            glNamedFramebufferTextureLayer(fb, GL_COLOR_ATTACHMENT1, accum_.handle(), 0, layer);
+            glProgramUniform1i(p, loc(p, "uLayer"), layer);
+            glDrawArrays(GL_POINTS, 0, points);
+        }
+    }
+    glDisable(GL_BLEND);
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    glNamedFramebufferTexture(fb, GL_COLOR_ATTACHMENT0, 0, 0);
+    glNamedFramebufferTexture(fb, GL_COLOR_ATTACHMENT1, 0, 0);
+}
+
 void LightPropagationVolume::update(const VolumetricRenderer& volumes) {
     clear();
     seedSingleScattering(volumes);
+    if (settings_.rsmSeed) {
+        renderReflectiveShadowMaps(volumes);
+        seedSurfaceBounce();
+    }
     propagate(settings_.iterations);
+}
+
+void LightPropagationVolume::renderSurfaceIndirect(const VolumetricRenderer& volumes, const Camera& camera,
+                                                   GLuint targetFramebuffer, int width, int height) {
+    glBindFramebuffer(GL_FRAMEBUFFER, targetFramebuffer);
+    glViewport(0, 0, width, height);
+    glDisable(GL_DEPTH_TEST);
+    glDisable(GL_CULL_FACE);
+    glEnable(GL_BLEND);
+    glBlendEquation(GL_FUNC_ADD);
+    glBlendFunc(GL_ONE, GL_ONE);
+    const GLuint p = surfaceProgram_.handle();
+    glUseProgram(p);
+    const glm::mat4 clip = camera.clipFromView(float(width) / float(height)) * camera.viewFromWorld();
+    glProgramUniformMatrix4fv(p, loc(p, "uClipFromWorld"), 1, GL_FALSE, glm::value_ptr(clip));
+    glProgramUniform3fv(p, loc(p, "uEye"), 1, glm::value_ptr(camera.position));
+    glProgramUniform3iv(p, loc(p, "uDims"), 1, glm::value_ptr(dims_));
+    glProgramUniform3fv(p, loc(p, "uOrigin"), 1, glm::value_ptr(origin_));
+    glProgramUniform1f(p, loc(p, "uCellSize"), cellSize_);
+    glProgramUniform3fv(p, loc(p, "uBeta"), 1, glm::value_ptr(medium_.extinction()));
+    glProgramUniform1i(p, loc(p, "uSceneDistance"), 0);
+    glProgramUniform1i(p, loc(p, "uAccum"), 1);
+    glBindTextureUnit(0, volumes.sceneDistanceTexture());
+    glBindTextureUnit(1, accum_.handle());
+    glBindVertexArray(sceneVao_.handle());
+    if (sceneVertexCount_ > 0) glDrawArrays(GL_TRIANGLES, 0, sceneVertexCount_);
+    glDisable(GL_BLEND);
+}
+
+std::vector<glm::vec4> LightPropagationVolume::readReflectiveShadowMap(size_t light, int attachment) const {
+    const size_t n = size_t(settings_.rsmSize);
+    std::vector<glm::vec4> out(n * n);
+    if (light >= rsms_.size() || attachment < 0 || attachment > 2) return {};
+    const ReflectiveShadowMap& m = rsms_[light];
+    const gl::Texture& t = attachment == 0 ? m.position : attachment == 1 ? m.normal : m.flux;
+    glGetTextureImage(t.handle(), 0, GL_RGBA, GL_FLOAT, GLsizei(out.size() * 16), out.data());
+    return out;
 }
 
 void LightPropagationVolume::renderMediumScattering(const VolumetricRenderer& volumes, const Camera& camera,

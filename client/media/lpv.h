@@ -29,11 +29,18 @@
 // Fuzzy blockers: scene triangles voxelised once on the CPU into an occlusion volume on the cell
 // faces: per cell and axis, the share of the face towards the next cell along that axis that surfaces
 // cover (their area projected on the face, over h^2, clamped to 1); that share of the flux crossing
-// the face is removed (surfaces absorb: no bounce yet).
+// the face is removed. Surfaces do not reflect the LPV's own light: the bounce they give is the one
+// the RSM seed below carries (one diffuse bounce of the spot light, as in Paper III).
 //
-// Not here yet: the reflective shadow map (surface bounce seeding) and indirect light on surfaces
-// from the LPV; the scene's surfaces only block. The scene decides: without a medium, create()
-// returns null and allocates nothing.
+// Surface bounce (thesis §3.2, Paper III, Kaplanyan and Dachsbacher 2010): per volumetric spot light a
+// reflective shadow map from the light's shadow-map frustum (its clip transform, at its own, smaller
+// resolution rsmSize: the LPV needs only a few texels per cell, and a 1024^2 shadow map would be 64x
+// the injection work of 128^2) with world position, normal and reflected flux
+// albedo * incident flux per texel (lpv_rsm.frag); each texel injected as a clamped-cosine lobe about
+// its normal into the cell half a cell in front of it (lpv_inject.vert), before the propagation.
+// Indirect light on surfaces (lpv_surface.frag) samples the accumulated volume's irradiance half a
+// cell in front of each visible surface point, damped against self-illumination. The scene decides:
+// without a medium, create() returns null and allocates nothing.
 #include <memory>
 #include <string>
 #include <vector>
@@ -56,6 +63,8 @@ struct LpvSettings {
     int iterations = 8;          // propagation steps (Paper III: 8 at 32^3)
     int seedSamplesPerAxis = 2;  // stratified samples per cell and axis for the single-scattering seed
     int gatherSteps = 64;        // ray-march samples per view ray
+    bool rsmSeed = true;         // seed the surface bounce from reflective shadow maps (update())
+    int rsmSize = 128;           // RSM texels per side
     LpvIntegrator integrator = LpvIntegrator::Exponential;
 };
 
@@ -75,10 +84,21 @@ public:
     void seedSingleScattering(const VolumetricRenderer& volumes);
     // Adds `powerWatts` per channel, scattered isotropically in the cell containing `position` (tests).
     void seedPoint(const glm::vec3& position, const glm::vec3& powerWatts);
+    // Renders every volumetric light's reflective shadow map (needs `volumes.renderShadowMaps` first: the
+    // RSM uses the light's state and clip transform from there).
+    void renderReflectiveShadowMaps(const VolumetricRenderer& volumes);
+    // Adds every RSM texel's reflected flux as a cosine lobe (needs renderReflectiveShadowMaps first).
+    void seedSurfaceBounce();
     // `steps` propagation steps, each added into the accumulated volume.
     void propagate(int steps);
-    // clear + seedSingleScattering + propagate(settings.iterations).
+    // clear + seedSingleScattering + (settings.rsmSeed: renderReflectiveShadowMaps + seedSurfaceBounce)
+    // + propagate(settings.iterations).
     void update(const VolumetricRenderer& volumes);
+    // Adds the diffuse indirect light the LPV gives the visible surfaces, attenuated to the eye, into
+    // colour attachment 0 of `targetFramebuffer` (RGBA32F); needs `volumes.renderSceneDistance` for this
+    // camera and size first.
+    void renderSurfaceIndirect(const VolumetricRenderer& volumes, const Camera& camera, GLuint targetFramebuffer,
+                               int width, int height);
     // Adds the multiple scattering in the medium into colour attachment 0 of `targetFramebuffer`
     // (RGBA32F); needs `volumes.renderSceneDistance` for this camera and size first.
     void renderMediumScattering(const VolumetricRenderer& volumes, const Camera& camera, GLuint targetFramebuffer,
@@ -94,6 +114,10 @@ public:
     std::vector<glm::vec4> readAccumulated() const;
     // Per cell: covered share of its +x, +y, +z faces (w unused).
     std::vector<glm::vec4> readOcclusion() const;
+    // RSM of volumetric light `light` (tests): attachment 0 position (w = 1 lit), 1 normal, 2 reflected
+    // flux [W] per texel; rsmSize^2 texels, row-major.
+    std::vector<glm::vec4> readReflectiveShadowMap(size_t light, int attachment) const;
+    size_t reflectiveShadowMapCount() const { return rsms_.size(); }
     // Fluence [W/m^2] of channel c at cell (i, j, k) from the accumulated volume read back above.
     float fluence(const std::vector<glm::vec4>& accumulated, glm::ivec3 cell, int channel) const;
 
@@ -108,9 +132,18 @@ private:
     glm::ivec3 dims_{0};
     glm::vec3 origin_{0.0f};
     float cellSize_ = 0.0f;
-    gl::Program seedProgram_, propagateProgram_, gatherProgram_;
+    struct ReflectiveShadowMap {
+        gl::Texture position, normal, flux;  // RGBA32F, rsmSize^2
+        gl::Renderbuffer depth;
+        gl::Framebuffer framebuffer;
+    };
+    gl::Program seedProgram_, propagateProgram_, gatherProgram_, rsmProgram_, injectProgram_, surfaceProgram_;
     gl::Texture state_[2], accum_, occlusion_;
-    gl::VertexArray emptyVao_;
+    gl::VertexArray emptyVao_, sceneVao_;
+    gl::Buffer sceneVertices_;
+    GLsizei sceneVertexCount_ = 0;
+    std::vector<ReflectiveShadowMap> rsms_;  // one per volumetric light, made on first use
+    gl::Framebuffer injectFramebuffer_;
     int current_ = 0;  // which state_ holds the latest step
 };
 

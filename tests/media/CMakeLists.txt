@@ -19,3 +19,9 @@ gtest_discover_tests(media_reference_test)
 add_executable(media_lpv_gpu_test lpv_gpu_test.cpp)
 target_link_libraries(media_lpv_gpu_test PRIVATE lightwire_media lightwire_media_reference GTest::gtest GTest::gtest_main lightwire_warnings)
 gtest_discover_tests(media_lpv_gpu_test PROPERTIES LABELS gpu TIMEOUT 120 DISCOVERY_TIMEOUT 60)
+
+# The surface bounce of the LPV (reflective shadow maps, indirect light on surfaces; thesis §3.2,
+# Paper III) against the surface path tracer (server/reference/path_tracer).
+add_executable(media_lpv_rsm_gpu_test lpv_rsm_gpu_test.cpp)
+target_link_libraries(media_lpv_rsm_gpu_test PRIVATE lightwire_media lightwire_reference GTest::gtest GTest::gtest_main lightwire_warnings)
+gtest_discover_tests(media_lpv_rsm_gpu_test PROPERTIES LABELS gpu TIMEOUT 120 DISCOVERY_TIMEOUT 60)

@@ -234,7 +234,7 @@ TEST_F(LpvGpu, WallVoxelisedIntoFacesBlocksTheFlux) {
     std::printf("beyond the wall / before it: %.4f with the wall, %.4f without\n", beyondWalled / nearWalled, beyondOpen / nearOpen);
     EXPECT_GT(beyondOpen, 0.05 * nearOpen);
     EXPECT_LT(beyondWalled, 0.02 * beyondOpen);
-    EXPECT_LE(nearWalled, nearOpen);  // blockers absorb (no surface bounce yet): they never add light
+    EXPECT_LE(nearWalled, nearOpen);  // blockers absorb (the bounce is the RSM seed's): they never add light
 }
 
 TEST_F(LpvGpu, StiffMediumStaysBoundedWhereTheNaiveStepBlowsUp) {
@@ -363,8 +363,8 @@ TEST_F(LpvGpu, MultipleScatteringMatchesPathTracer) {
     const Scene scene = roomScene();
     const EmbreeScene embree(scene);
     // Reference multiple scattering in the medium: all scattering orders minus the first, the same
-    // sample keys for both so every path's single-scattering prefix cancels; medium only (the LPV's
-    // surfaces only block: no surface bounce yet).
+    // sample keys for both so every path's single-scattering prefix cancels; medium only, against the
+    // LPV without its RSM seed (the surface bounce is lpv_rsm_gpu_test's).
     reference::MediaPathSettings ps;
     ps.width = kWidth;
     ps.height = kHeight;
@@ -397,6 +397,7 @@ TEST_F(LpvGpu, MultipleScatteringMatchesPathTracer) {
     LpvSettings settings;
     settings.resolution = 16;
     settings.iterations = 16;
+    settings.rsmSeed = false;  // the reference has no surface bounces here (lpv_rsm_gpu_test has them)
     double lpvSeconds = 0.0;
     const Image lpv = renderLpv(scene, settings, "lpv_room_ms", &lpvSeconds);
     ASSERT_TRUE(allFinite(lpv));

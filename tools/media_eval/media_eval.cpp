@@ -5,7 +5,9 @@
 // images (PFM + PNG); plot_media_eval.py turns the CSV into the plot and the README table.
 // With --multiple-spp, also the light propagation volume (thesis §3.2, Paper III; client/media/lpv.h)
 // per --lpv-resolutions x --lpv-iterations against the path-traced multiple scattering in the medium:
-// media_eval_lpv.csv and media_eval_lpv.md (the README table), seed, propagation and gather timed apart.
+// media_eval_lpv.csv and media_eval_lpv.md (the README table), seed, propagation and gather timed apart;
+// each row set without the reflective-shadow-map seed and with it (against the reference with diffuse
+// surface bounces).
 //
 // Run time is the method's own pass (LightVolume or RayMarch), median over --frames frames, each
 // bracketed by glFinish; the scene-distance and shadow-map passes both methods share are a separate
@@ -200,10 +202,12 @@ int main(int argc, char** argv) {
 
     // Multiple scattering (Paper III's target): what the single-scattering passes leave out, as a
     // share of all in-scattered light, and their error against it.
-    // The LPV's target: light scattered two or more times in the medium, surfaces only ending paths
-    // (the LPV has no surface bounce yet): the medium-only path tracer minus its own single
-    // scattering at the same sample keys, so every path's first-scattering prefix cancels.
-    Image multipleMediumOnly, multipleNoise;
+    // The LPV's targets: light scattered two or more times in the medium, surfaces only ending paths
+    // (the LPV without its RSM seed), and the same with diffuse surface bounces between medium events
+    // (with the RSM seed, thesis §3.2): the path tracer minus its own single scattering at the same
+    // sample keys, so every path's first-scattering prefix cancels (a path's first segment does not
+    // depend on whether surfaces bounce).
+    Image multipleMediumOnly, multipleNoise, multipleWithSurfaces;
     if (multipleSpp > 0) {
         const EmbreeScene embree(scene);
         double single = 0.0;
@@ -229,7 +233,7 @@ int main(int argc, char** argv) {
                 }
             }
             writePng(std::filesystem::path(outDir) / fmt::format("reference_multiple_{}.png", what), multiple, 4.0f, error);
-            if (!surfaces) multipleMediumOnly = multiple;
+            (surfaces ? multipleWithSurfaces : multipleMediumOnly) = multiple;
             double all = 0.0;
             for (const glm::vec3& p : multiple.pixels) all += double(p.x) + p.y + p.z;
             std::printf("multiple scattering, %s bounces, %u spp: in-scattered light %.4g (single scattering %.4g): single "
@@ -265,6 +269,8 @@ int main(int argc, char** argv) {
             }
             for (size_t i = 0; i < all.pixels.size(); ++i) all.pixels[i] -= single.pixels[i];
             (seed == 1 ? multipleMediumOnly : multipleNoise) = all;
+            if (seed == 1)
+                for (size_t i = 0; i < multipleWithSurfaces.pixels.size(); ++i) multipleWithSurfaces.pixels[i] -= single.pixels[i];
         }
         writePng(std::filesystem::path(outDir) / "reference_multiple_only.png", multipleMediumOnly, 4.0f, error);
     }
@@ -372,70 +378,88 @@ int main(int argc, char** argv) {
             for (const glm::vec3& p : image.pixels) t += double(p.x) + p.y + p.z;
             return t;
         };
-        const Image refBlocks = blocks(multipleMediumOnly, 8);
+        const Image refBlocks = blocks(multipleMediumOnly, 8), refSurfacesBlocks = blocks(multipleWithSurfaces, 8);
         const double noiseBlocks = relativeL1(blocks(multipleNoise, 8), refBlocks);
         const double noisePixels = relativeL1(multipleNoise, multipleMediumOnly);
-        lpvCsv << "scene,device,resolution,cells,iterations,width,height,ms,seed_ms,propagate_ms,gather_ms,rel_l1,"
+        lpvCsv << "scene,device,resolution,cells,iterations,rsm,target,width,height,ms,seed_ms,propagate_ms,gather_ms,rel_l1,"
                   "rel_l1_blocks8,total_ratio,ref_noise_rel_l1,ref_noise_rel_l1_blocks8,spp\n";
-        md << fmt::format("{} ({}x{}, {}; reference: medium-only path tracer, {} spp, minus its single scattering; its "
-                          "noise: rel. L1 {:.3f}, {:.3f} over 8x8 blocks)\n\n",
+        md << fmt::format("{} ({}x{}, {}; reference: path tracer, {} spp, minus its single scattering, medium only or with "
+                          "surface bounces; the medium-only one's noise: rel. L1 {:.3f}, {:.3f} over 8x8 blocks)\n\n",
                           scene.name, width, height, device, multipleSpp, noisePixels, noiseBlocks);
-        md << "| LPV | steps | seed ms | propagate ms | gather ms | total ms | rel. L1 | rel. L1 (8x8 blocks) | energy ratio |\n"
-              "|---|---|---|---|---|---|---|---|---|\n";
+        md << "| LPV | steps | RSM seed | reference | seed ms | propagate ms | gather ms | total ms | rel. L1 | rel. L1 (8x8 blocks) | "
+              "energy ratio |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|\n";
         std::printf("multiple scattering reference noise: rel L1 %.4f (8x8 blocks %.4f)\n", noisePixels, noiseBlocks);
-        for (int res : lpvResolutions) {
-            for (int iters : lpvIterations) {
-                media::LpvSettings ls;
-                ls.resolution = res;
-                ls.iterations = iters;
-                ls.seedSamplesPerAxis = lpvSeedSamples;
-                auto lpv = media::LightPropagationVolume::create(scene, ls, error);
-                if (!lpv) {
-                    std::fprintf(stderr, "LPV %d: %s\n", res, error.c_str());
-                    return 1;
-                }
-                shared();
-                auto seedPass = [&] {
-                    lpv->clear();
-                    lpv->seedSingleScattering(*renderer);
-                };
-                auto propagatePass = [&] { lpv->propagate(iters); };
-                auto gatherPass = [&] { lpv->renderMediumScattering(*renderer, camera, target.framebuffer(), width, height); };
-                // First calls (llvmpipe compiles at the first dispatch) outside the timing.
-                seedPass();
-                propagatePass();
-                gatherPass();
-                glFinish();
-                auto msOf = [](const Timing& t) { return t.gpuMs >= 0.0 ? t.gpuMs : t.wallMs; };
-                const Timing ts = timePass(frames, !software, seedPass);
-                // Propagation is timed from a fresh seed each frame, so every frame does the same work.
-                std::vector<double> prop;
-                for (int f = 0; f < frames; ++f) {
+        // Three row sets: without the RSM seed against the medium-only reference (what the LPV carried
+        // before the surface bounce) and against the reference with surface bounces (what it misses
+        // without one), and with the RSM seed against the latter.
+        struct Mode {
+            bool rsm;
+            bool surfaces;
+        };
+        for (const Mode mode : {Mode{false, false}, Mode{false, true}, Mode{true, true}}) {
+            for (int res : lpvResolutions) {
+                for (int iters : lpvIterations) {
+                    const Image& expected = mode.surfaces ? multipleWithSurfaces : multipleMediumOnly;
+                    const Image& targetBlocks = mode.surfaces ? refSurfacesBlocks : refBlocks;
+                    const char* targetName = mode.surfaces ? "medium+surfaces" : "medium";
+                    media::LpvSettings ls;
+                    ls.resolution = res;
+                    ls.iterations = iters;
+                    ls.seedSamplesPerAxis = lpvSeedSamples;
+                    ls.rsmSeed = mode.rsm;
+                    auto lpv = media::LightPropagationVolume::create(scene, ls, error);
+                    if (!lpv) {
+                        std::fprintf(stderr, "LPV %d: %s\n", res, error.c_str());
+                        return 1;
+                    }
+                    shared();
+                    auto seedPass = [&] {
+                        lpv->clear();
+                        lpv->seedSingleScattering(*renderer);
+                        if (mode.rsm) {
+                            lpv->renderReflectiveShadowMaps(*renderer);
+                            lpv->seedSurfaceBounce();
+                        }
+                    };
+                    auto propagatePass = [&] { lpv->propagate(iters); };
+                    auto gatherPass = [&] { lpv->renderMediumScattering(*renderer, camera, target.framebuffer(), width, height); };
+                    // First calls (llvmpipe compiles at the first dispatch) outside the timing.
                     seedPass();
-                    prop.push_back(msOf(timePass(1, !software, propagatePass)));
+                    propagatePass();
+                    gatherPass();
+                    glFinish();
+                    auto msOf = [](const Timing& t) { return t.gpuMs >= 0.0 ? t.gpuMs : t.wallMs; };
+                    const Timing ts = timePass(frames, !software, seedPass);
+                    // Propagation is timed from a fresh seed each frame, so every frame does the same work.
+                    std::vector<double> prop;
+                    for (int f = 0; f < frames; ++f) {
+                        seedPass();
+                        prop.push_back(msOf(timePass(1, !software, propagatePass)));
+                    }
+                    const double propMs = median(prop);
+                    const Timing tg = timePass(frames, !software, gatherPass);
+                    seedPass();
+                    propagatePass();
+                    glClearNamedFramebufferfv(target.framebuffer(), GL_COLOR, 0, zero);
+                    gatherPass();
+                    const Image img = target.readLinear();
+                    const std::string name = fmt::format("lpv{}_it{}{}", res, iters, mode.rsm ? "_rsm" : "");
+                    writePfm(std::filesystem::path(outDir) / (name + ".pfm"), img, error);
+                    writePng(std::filesystem::path(outDir) / (name + ".png"), img, 4.0f, error);
+                    const double seedMs = msOf(ts), gatherMs = msOf(tg), totalMs = seedMs + propMs + gatherMs;
+                    const double l1 = relativeL1(img, expected), l1b = relativeL1(blocks(img, 8), targetBlocks);
+                    const double ratio = total(img) / std::max(total(expected), 1e-30);
+                    const glm::ivec3 d = lpv->dims();
+                    lpvCsv << fmt::format("{},\"{}\",{},{}x{}x{},{},{},{},{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.5f},{:.5f},{:.4f},{:.5f},{:.5f},{}\n",
+                                          scene.name, device, res, d.x, d.y, d.z, iters, mode.rsm ? 1 : 0, targetName, width, height,
+                                          totalMs, seedMs, propMs, gatherMs, l1, l1b, ratio, noisePixels, noiseBlocks, multipleSpp);
+                    md << fmt::format("| {}x{}x{} | {} | {} | {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.3f} | {:.3f} | {:.3f} |\n", d.x, d.y,
+                                      d.z, iters, mode.rsm ? "on" : "off", targetName, seedMs, propMs, gatherMs, totalMs, l1, l1b, ratio);
+                    std::printf("lpv %3d^3 (%dx%dx%d) %3d steps  RSM %-3s vs %-15s  seed %.3f ms  propagate %.3f ms  gather %.3f ms  "
+                                "rel L1 %.4f  (8x8 blocks %.4f)  energy ratio %.3f\n",
+                                res, d.x, d.y, d.z, iters, mode.rsm ? "on" : "off", targetName, seedMs, propMs, gatherMs, l1, l1b, ratio);
                 }
-                const double propMs = median(prop);
-                const Timing tg = timePass(frames, !software, gatherPass);
-                seedPass();
-                propagatePass();
-                glClearNamedFramebufferfv(target.framebuffer(), GL_COLOR, 0, zero);
-                gatherPass();
-                const Image img = target.readLinear();
-                const std::string name = fmt::format("lpv{}_it{}", res, iters);
-                writePfm(std::filesystem::path(outDir) / (name + ".pfm"), img, error);
-                writePng(std::filesystem::path(outDir) / (name + ".png"), img, 4.0f, error);
-                const double seedMs = msOf(ts), gatherMs = msOf(tg), totalMs = seedMs + propMs + gatherMs;
-                const double l1 = relativeL1(img, multipleMediumOnly), l1b = relativeL1(blocks(img, 8), refBlocks);
-                const double ratio = total(img) / std::max(total(multipleMediumOnly), 1e-30);
-                const glm::ivec3 d = lpv->dims();
-                lpvCsv << fmt::format("{},\"{}\",{},{}x{}x{},{},{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.5f},{:.5f},{:.4f},{:.5f},{:.5f},{}\n",
-                                      scene.name, device, res, d.x, d.y, d.z, iters, width, height, totalMs, seedMs, propMs,
-                                      gatherMs, l1, l1b, ratio, noisePixels, noiseBlocks, multipleSpp);
-                md << fmt::format("| {}x{}x{} | {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.3f} | {:.3f} | {:.3f} |\n", d.x, d.y, d.z,
-                                  iters, seedMs, propMs, gatherMs, totalMs, l1, l1b, ratio);
-                std::printf("lpv %3d^3 (%dx%dx%d) %3d steps  seed %.3f ms  propagate %.3f ms  gather %.3f ms  rel L1 %.4f  "
-                            "(8x8 blocks %.4f)  energy ratio %.3f\n",
-                            res, d.x, d.y, d.z, iters, seedMs, propMs, gatherMs, l1, l1b, ratio);
             }
         }
         std::printf("wrote %s\n", lpvCsvPath.string().c_str());
