@@ -23,13 +23,14 @@ const char* toString(LinkState state) {
 
 struct NetClient::Impl {
     Impl(NetClientOptions o, LightTable& t, std::atomic<LinkState>& s)
-        : options(std::move(o)), table(t), state(s), socket(io), timer(io), keepAlive(io), backoff(options.minBackoff) {}
+        : options(std::move(o)), table(t), state(s), socket(io), resolver(io), timer(io), keepAlive(io), backoff(options.minBackoff) {}
 
     NetClientOptions options;
     LightTable& table;
     std::atomic<LinkState>& state;
     asio::io_context io;
     asio::ip::tcp::socket socket;
+    asio::ip::tcp::resolver resolver;
     asio::steady_timer timer;
     asio::steady_timer keepAlive;
     std::chrono::milliseconds backoff;
@@ -71,14 +72,23 @@ struct NetClient::Impl {
         writes.clear();
         partial = {};
         partsHave = partsTotal = 0;
+        socket = asio::ip::tcp::socket(io);
         asio::error_code ec;
         const auto address = asio::ip::make_address(options.host, ec);
-        if (ec) {
-            fail(fmt::format("--server {}: not an IP address", options.host), false);
-            return;
-        }
-        socket = asio::ip::tcp::socket(io);
-        socket.async_connect({address, options.port}, [this](const asio::error_code& e) {
+        if (!ec) return connectTo({asio::ip::tcp::endpoint(address, options.port)});
+        // A host name: resolve it on every attempt (addresses may change while the client waits).
+        resolver.async_resolve(options.host, std::to_string(options.port),
+                               [this](const asio::error_code& e, const asio::ip::tcp::resolver::results_type& results) {
+                                   if (e) return lost(fmt::format("cannot resolve {}: {}", options.host, e.message()));
+                                   std::vector<asio::ip::tcp::endpoint> endpoints;
+                                   for (const auto& r : results) endpoints.push_back(r.endpoint());
+                                   connectTo(std::move(endpoints));
+                               });
+    }
+
+    // Tries each endpoint in turn (a name can resolve to IPv6 and IPv4 addresses).
+    void connectTo(std::vector<asio::ip::tcp::endpoint> endpoints) {
+        asio::async_connect(socket, endpoints, [this](const asio::error_code& e, const asio::ip::tcp::endpoint&) {
             if (e) return lost(fmt::format("cannot connect to {}:{}: {}", options.host, options.port, e.message()));
             asio::error_code ignored;
             socket.set_option(asio::ip::tcp::no_delay(true), ignored);
@@ -271,6 +281,7 @@ NetClient::~NetClient() {
         asio::error_code ignored;
         impl_->timer.cancel();
         impl_->keepAlive.cancel();
+        impl_->resolver.cancel();
         impl_->socket.close(ignored);
         impl_->io.stop();
     });
