@@ -21,6 +21,7 @@
 #include "client/gl45/clustered_deferred.h"
 #include "shared/cluster.h"
 #include "tests/gl45/test_scene.h"
+#include "tests/support/headless_gl45.h"
 
 namespace lw::gl45 {
 namespace {
@@ -28,15 +29,7 @@ namespace {
 constexpr int kWidth = 128;
 constexpr int kHeight = 96;
 
-gl::EglContext* context() {
-    static std::unique_ptr<gl::EglContext> ctx = [] {
-        std::string error;
-        auto c = gl::EglContext::createHeadless(gl::Api::Gl45Core, error);
-        if (!c) std::fprintf(stderr, "no GL 4.5 context: %s\n", error.c_str());
-        return c;
-    }();
-    return ctx.get();
-}
+gl::EglContext* context() { return lw::test::headlessGl45(); }
 
 using test::randomLights;
 using test::testScene;

@@ -15,22 +15,14 @@
 
 #include "client/gl/egl_context.h"
 #include "client/gl45/gpu_primitives.h"
+#include "tests/support/headless_gl45.h"
 
 namespace lw::gl45 {
 namespace {
 
 using gl::Buffer;
 
-// One context for the whole binary: creating one costs tens of milliseconds and the tests are many.
-gl::EglContext* context() {
-    static std::unique_ptr<gl::EglContext> ctx = [] {
-        std::string error;
-        auto c = gl::EglContext::createHeadless(gl::Api::Gl45Core, error);
-        if (!c) std::fprintf(stderr, "no GL 4.5 context: %s\n", error.c_str());
-        return c;
-    }();
-    return ctx.get();
-}
+gl::EglContext* context() { return lw::test::headlessGl45(); }
 
 Buffer upload(const std::vector<uint32_t>& data, size_t minElements = 0) {
     const size_t count = std::max({data.size(), minElements, size_t(1)});

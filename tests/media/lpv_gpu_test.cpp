@@ -23,6 +23,7 @@
 #include "shared/image.h"
 #include "shared/medium.h"
 #include "shared/scene.h"
+#include "tests/support/headless_gl45.h"
 
 namespace lw::media {
 namespace {
@@ -31,15 +32,7 @@ constexpr int kWidth = 96;
 constexpr int kHeight = 72;
 const uint32_t MediaPathSettingsDefaultEvents = reference::MediaPathSettings{}.maxScatterEvents;
 
-gl::EglContext* context() {
-    static std::unique_ptr<gl::EglContext> ctx = [] {
-        std::string error;
-        auto c = gl::EglContext::createHeadless(gl::Api::Gl45Core, error);
-        if (!c) std::fprintf(stderr, "no GL 4.5 context: %s\n", error.c_str());
-        return c;
-    }();
-    return ctx.get();
-}
+gl::EglContext* context() { return lw::test::headlessGl45(); }
 
 void dump(const Image& image, const std::string& name) {
     const char* dir = std::getenv("LW_MEDIA_TEST_OUT");

@@ -20,6 +20,7 @@
 #include "shared/image.h"
 #include "shared/medium.h"
 #include "shared/scene.h"
+#include "tests/support/headless_gl45.h"
 
 namespace lw::media {
 namespace {
@@ -27,15 +28,7 @@ namespace {
 constexpr int kWidth = 128;
 constexpr int kHeight = 96;
 
-gl::EglContext* context() {
-    static std::unique_ptr<gl::EglContext> ctx = [] {
-        std::string error;
-        auto c = gl::EglContext::createHeadless(gl::Api::Gl45Core, error);
-        if (!c) std::fprintf(stderr, "no GL 4.5 context: %s\n", error.c_str());
-        return c;
-    }();
-    return ctx.get();
-}
+gl::EglContext* context() { return lw::test::headlessGl45(); }
 
 const Scene& fogScene() {
     static Scene scene = loadScene(std::filesystem::path(LW_SCENES_DIR) / "fog" / "fog.gltf");
