@@ -20,6 +20,7 @@ target_link_libraries(lightwire_client_net PUBLIC lightwire_protocol Threads::Th
 # The ES 3.0 renderers.
 add_library(lightwire_es3 STATIC
   gl/forward_renderer.cpp
+  gl/scene_mesh.cpp
   gl/light_texture.cpp
   gl/clustered_renderer.cpp
   gl/clustered_textures.cpp

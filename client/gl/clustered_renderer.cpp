@@ -14,13 +14,6 @@
 namespace lw::gl {
 namespace {
 
-struct Vertex {
-    glm::vec3 position;
-    glm::vec3 normal;
-    glm::vec3 albedo;  // the material baked per vertex: one draw for the whole scene
-};
-static_assert(sizeof(Vertex) == 36, "tightly packed vertex layout the attribute pointers assume");
-
 ClusterView clusterViewOf(const Camera& camera, int width, int height) {
     ClusterView v;
     v.width = width;
@@ -100,29 +93,7 @@ std::unique_ptr<ClusteredRenderer> ClusteredRenderer::create(const Scene& scene,
     r->ud_.logNear = glGetUniformLocation(p, "uLogNear");
     r->ud_.invLogRange = glGetUniformLocation(p, "uInvLogRange");
 
-    std::vector<Vertex> vertices;
-    std::vector<uint32_t> indices;
-    for (const auto& mesh : scene.meshes) {
-        const uint32_t base = static_cast<uint32_t>(vertices.size());
-        const glm::vec3 albedo = scene.materials[mesh.material].albedo;
-        for (size_t i = 0; i < mesh.positions.size(); ++i) vertices.push_back({mesh.positions[i], mesh.normals[i], albedo});
-        for (uint32_t idx : mesh.indices) indices.push_back(base + idx);
-    }
-    r->vao_ = VertexArray::create();
-    r->vertices_ = Buffer::create();
-    r->indices_ = Buffer::create();
-    glBindVertexArray(r->vao_.handle());
-    glBindBuffer(GL_ARRAY_BUFFER, r->vertices_.handle());
-    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(Vertex)), vertices.data(), GL_STATIC_DRAW);
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, r->indices_.handle());
-    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * sizeof(uint32_t)), indices.data(), GL_STATIC_DRAW);
-    for (GLuint a = 0; a < 3; ++a) {
-        glEnableVertexAttribArray(a);
-        glVertexAttribPointer(a, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<const void*>(a * sizeof(glm::vec3)));
-    }
-    glBindVertexArray(0);
-    r->indexCount_ = static_cast<GLsizei>(indices.size());
-    r->geometryBytes_ = vertices.size() * sizeof(Vertex) + indices.size() * sizeof(uint32_t);
+    r->mesh_ = SceneMesh::upload(scene);
     // The same 1/d^2 clamps as ForwardRenderer, so every mode shades the same light model.
     r->primaryMinDistance_ = 1e-4f * scene.bounds.diagonal();
     r->vplMinDistance_ = 0.01f * scene.bounds.diagonal();
@@ -176,9 +147,7 @@ void ClusteredRenderer::setLights(const std::vector<Light>& lights) {
 }
 
 void ClusteredRenderer::drawGeometry() const {
-    glBindVertexArray(vao_.handle());
-    glDrawElements(GL_TRIANGLES, indexCount_, GL_UNSIGNED_INT, nullptr);
-    glBindVertexArray(0);
+    mesh_.draw();
 }
 
 void ClusteredRenderer::depthPrepass(const FrameParams& params, const glm::mat4& clipFromWorld, const glm::mat4& viewFromWorld, int width,

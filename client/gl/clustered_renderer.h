@@ -14,6 +14,7 @@
 #include "client/gl/clustered_textures.h"
 #include "client/gl/forward_renderer.h"
 #include "client/gl/gl_objects.h"
+#include "client/gl/scene_mesh.h"
 #include "client/gl/light_texture.h"
 #include "client/gl/render_target.h"
 #include "client/gl/timer.h"
@@ -68,7 +69,7 @@ public:
     const ShadingStats& stats() const { return stats_; }
     const ClusterGrid& grid() const { return grid_; }
     PassTimer& timer() { return timer_; }
-    size_t gpuBytes() const { return geometryBytes_ + lightTexture_.gpuBytes() + textures_.gpuBytes(); }
+    size_t gpuBytes() const { return mesh_.gpuBytes() + lightTexture_.gpuBytes() + textures_.gpuBytes(); }
 
 private:
     ClusteredRenderer() = default;
@@ -80,11 +81,7 @@ private:
     Program forward_;
     Program clustered_;
     Program depth_;
-    VertexArray vao_;
-    Buffer vertices_;
-    Buffer indices_;
-    GLsizei indexCount_ = 0;
-    size_t geometryBytes_ = 0;
+    SceneMesh mesh_;
     float primaryMinDistance_ = 1e-3f;
     float vplMinDistance_ = 0.05f;
 

@@ -6,17 +6,6 @@
 #include "shaders_embedded.h"  // generated from client/shaders/ at build time
 
 namespace lw::gl {
-namespace {
-
-struct Vertex {
-    glm::vec3 position;
-    glm::vec3 normal;
-    glm::vec3 albedo;  // the material baked per vertex: one draw for the whole scene
-};
-static_assert(sizeof(Vertex) == 36, "tightly packed vertex layout the attribute pointers assume");
-
-}  // namespace
-
 std::unique_ptr<ForwardRenderer> ForwardRenderer::create(const Scene& scene, std::string& error) {
     std::unique_ptr<ForwardRenderer> r(new ForwardRenderer());
     r->program_ = compileProgram(kShader_forward_vert, kShader_forward_frag, "forward", error);
@@ -30,29 +19,7 @@ std::unique_ptr<ForwardRenderer> ForwardRenderer::create(const Scene& scene, std
     r->u_.exposure = glGetUniformLocation(p, "uExposure");
     r->u_.displayOutput = glGetUniformLocation(p, "uDisplayOutput");
 
-    std::vector<Vertex> vertices;
-    std::vector<uint32_t> indices;
-    for (const auto& mesh : scene.meshes) {
-        const uint32_t base = static_cast<uint32_t>(vertices.size());
-        const glm::vec3 albedo = scene.materials[mesh.material].albedo;
-        for (size_t i = 0; i < mesh.positions.size(); ++i) vertices.push_back({mesh.positions[i], mesh.normals[i], albedo});
-        for (uint32_t idx : mesh.indices) indices.push_back(base + idx);
-    }
-    r->vao_ = VertexArray::create();
-    r->vertices_ = Buffer::create();
-    r->indices_ = Buffer::create();
-    glBindVertexArray(r->vao_.handle());
-    glBindBuffer(GL_ARRAY_BUFFER, r->vertices_.handle());
-    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(Vertex)), vertices.data(), GL_STATIC_DRAW);
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, r->indices_.handle());
-    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * sizeof(uint32_t)), indices.data(), GL_STATIC_DRAW);
-    for (GLuint a = 0; a < 3; ++a) {
-        glEnableVertexAttribArray(a);
-        glVertexAttribPointer(a, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), reinterpret_cast<const void*>(a * sizeof(glm::vec3)));
-    }
-    glBindVertexArray(0);
-    r->indexCount_ = static_cast<GLsizei>(indices.size());
-    r->geometryBytes_ = vertices.size() * sizeof(Vertex) + indices.size() * sizeof(uint32_t);
+    r->mesh_ = SceneMesh::upload(scene);
     // Scene-relative clamps of the 1/d^2 singularity: VPLs at 1 % of the scene's size (their bias is
     // what the reference comparison measures), primary lights at 1e-4 (effectively exact).
     r->primaryMinDistance_ = 1e-4f * scene.bounds.diagonal();
@@ -63,7 +30,7 @@ std::unique_ptr<ForwardRenderer> ForwardRenderer::create(const Scene& scene, std
 
 void ForwardRenderer::setLights(const std::vector<Light>& lights) { lights_.upload(lights, primaryMinDistance_, vplMinDistance_); }
 
-size_t ForwardRenderer::gpuBytes() const { return geometryBytes_ + lights_.gpuBytes(); }
+size_t ForwardRenderer::gpuBytes() const { return mesh_.gpuBytes() + lights_.gpuBytes(); }
 
 void ForwardRenderer::render(const FrameParams& params, int width, int height) {
     glViewport(0, 0, width, height);
@@ -85,9 +52,7 @@ void ForwardRenderer::render(const FrameParams& params, int width, int height) {
     glActiveTexture(GL_TEXTURE0);
     glBindTexture(GL_TEXTURE_2D, lights_.handle());
     glUniform1i(u_.lights, 0);
-    glBindVertexArray(vao_.handle());
-    glDrawElements(GL_TRIANGLES, indexCount_, GL_UNSIGNED_INT, nullptr);
-    glBindVertexArray(0);
+    mesh_.draw();
 }
 
 }  // namespace lw::gl

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "client/gl/gl_objects.h"
+#include "client/gl/scene_mesh.h"
 #include "client/gl/light_texture.h"
 #include "shared/scene.h"
 
@@ -35,11 +36,7 @@ private:
     ForwardRenderer() = default;
 
     Program program_;
-    VertexArray vao_;
-    Buffer vertices_;
-    Buffer indices_;
-    GLsizei indexCount_ = 0;
-    size_t geometryBytes_ = 0;
+    SceneMesh mesh_;
     LightTexture lights_;
     float primaryMinDistance_ = 1e-3f;
     float vplMinDistance_ = 0.05f;
