@@ -24,9 +24,15 @@
 #include "shared/medium.h"
 #include "shared/scene.h"
 #include "tests/support/headless_gl45.h"
+#include "tests/support/image_compare.h"
 
 namespace lw::media {
 namespace {
+
+using lw::test::allFinite;
+using lw::test::total;
+using lw::test::relativeL1;
+using lw::test::blockMeans;
 
 constexpr int kWidth = 96;
 constexpr int kHeight = 72;
@@ -62,12 +68,6 @@ double band0Sum(const std::vector<glm::vec4>& v, bool absolute) {
 bool allFinite(const std::vector<glm::vec4>& v) {
     for (const glm::vec4& t : v)
         if (!std::isfinite(t.x) || !std::isfinite(t.y) || !std::isfinite(t.z) || !std::isfinite(t.w)) return false;
-    return true;
-}
-
-bool allFinite(const Image& image) {
-    for (const glm::vec3& p : image.pixels)
-        if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) return false;
     return true;
 }
 
@@ -322,36 +322,6 @@ Image renderLpv(const Scene& scene, const LpvSettings& settings, const std::stri
     return image;
 }
 
-// Block means over b x b pixels: the LPV is a low-frequency estimate, and the reference's noise at a
-// few samples per pixel averages out over a block.
-Image blocks(const Image& image, int b) {
-    Image out(image.width / b, image.height / b);
-    for (int y = 0; y < out.height; ++y)
-        for (int x = 0; x < out.width; ++x) {
-            glm::dvec3 s(0.0);
-            for (int j = 0; j < b; ++j)
-                for (int i = 0; i < b; ++i) s += glm::dvec3(image.at(x * b + i, y * b + j));
-            out.at(x, y) = glm::vec3(s / double(b * b));
-        }
-    return out;
-}
-
-double relativeL1(const Image& a, const Image& reference) {
-    double num = 0.0, den = 0.0;
-    for (size_t i = 0; i < a.pixels.size(); ++i) {
-        const glm::vec3 d = glm::abs(a.pixels[i] - reference.pixels[i]);
-        num += double(d.x) + d.y + d.z;
-        den += double(reference.pixels[i].x) + reference.pixels[i].y + reference.pixels[i].z;
-    }
-    return den > 0.0 ? num / den : num;
-}
-
-double total(const Image& image) {
-    double s = 0.0;
-    for (const glm::vec3& p : image.pixels) s += double(p.x) + p.y + p.z;
-    return s;
-}
-
 TEST_F(LpvGpu, MultipleScatteringMatchesPathTracer) {
     const Scene scene = roomScene();
     const EmbreeScene embree(scene);
@@ -381,7 +351,7 @@ TEST_F(LpvGpu, MultipleScatteringMatchesPathTracer) {
     ps.maxScatterEvents = 1;
     const Image otherSingle = reference::renderMediaPaths(scene, embree, scene.lightsAt(0.0), scene.camera, ps);
     for (size_t i = 0; i < other.pixels.size(); ++i) other.pixels[i] -= otherSingle.pixels[i];
-    const double noise = relativeL1(blocks(other, 8), blocks(all, 8));
+    const double noise = relativeL1(blockMeans(other, 8), blockMeans(all, 8));
 
     // 16 steps at 16^3: light crosses the grid once. Fewer steps cut multiple scattering short (8: total
     // 0.62 of the reference); many more overshoot (64: 1.7), because the 2-band kinetic step carries a
@@ -394,16 +364,16 @@ TEST_F(LpvGpu, MultipleScatteringMatchesPathTracer) {
     double lpvSeconds = 0.0;
     const Image lpv = renderLpv(scene, settings, "lpv_room_ms", &lpvSeconds);
     ASSERT_TRUE(allFinite(lpv));
-    const double err = relativeL1(blocks(lpv, 8), blocks(all, 8)), ratio = total(lpv) / total(all);
+    const double err = relativeL1(blockMeans(lpv, 8), blockMeans(all, 8)), ratio = total(lpv) / total(all);
     for (int iterations : {8, 32, 64}) {
         settings.iterations = iterations;
         const Image sweep = renderLpv(scene, settings, "lpv_room_sweep");
         std::printf("  %2d steps: rel. L1 (8x8 blocks) %.3f, total ratio %.3f\n", iterations,
-                    relativeL1(blocks(sweep, 8), blocks(all, 8)), total(sweep) / total(all));
+                    relativeL1(blockMeans(sweep, 8), blockMeans(all, 8)), total(sweep) / total(all));
     }
     settings.iterations = 0;
     const Image seedOnly = renderLpv(scene, settings, "lpv_room_seed_only");
-    const double errSeed = relativeL1(blocks(seedOnly, 8), blocks(all, 8));
+    const double errSeed = relativeL1(blockMeans(seedOnly, 8), blockMeans(all, 8));
     std::printf("room 96x72, LPV 16^3 x 16 steps: rel. L1 (8x8 blocks) %.3f, total ratio %.3f, seed only %.3f; "
                 "multiple / single scattering %.3f; a 256-spp estimate differs by %.3f (reference %.1f s, LPV %.2f s)\n",
                 err, ratio, errSeed, total(all) / total(single), noise, refSeconds, lpvSeconds);

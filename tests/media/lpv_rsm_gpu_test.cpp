@@ -23,9 +23,15 @@
 #include "shared/image.h"
 #include "shared/scene.h"
 #include "tests/support/headless_gl45.h"
+#include "tests/support/image_compare.h"
 
 namespace lw::media {
 namespace {
+
+using lw::test::allFinite;
+using lw::test::total;
+using lw::test::relativeL1;
+using lw::test::blockMeans;
 
 constexpr int kWidth = 96;
 constexpr int kHeight = 72;
@@ -41,12 +47,6 @@ void dump(const Image& image, const std::string& name) {
     std::string error;
     writePfm(std::filesystem::path(dir) / (name + ".pfm"), image, error);
     writePng(std::filesystem::path(dir) / (name + ".png"), image, 4.0f, error);
-}
-
-bool allFinite(const Image& image) {
-    for (const glm::vec3& p : image.pixels)
-        if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) return false;
-    return true;
 }
 
 bool allFinite(const std::vector<glm::vec4>& v) {
@@ -266,35 +266,6 @@ TEST_F(LpvRsmGpu, LitFloorBrightensTheWallThroughTheLpv) {
     EXPECT_GT(a, 100.0 * b);
 }
 
-// Block means over b x b pixels: the LPV is a low-frequency estimate.
-Image blocks(const Image& image, int b) {
-    Image out(image.width / b, image.height / b);
-    for (int y = 0; y < out.height; ++y)
-        for (int x = 0; x < out.width; ++x) {
-            glm::dvec3 s(0.0);
-            for (int j = 0; j < b; ++j)
-                for (int i = 0; i < b; ++i) s += glm::dvec3(image.at(x * b + i, y * b + j));
-            out.at(x, y) = glm::vec3(s / double(b * b));
-        }
-    return out;
-}
-
-double relativeL1(const Image& a, const Image& reference) {
-    double num = 0.0, den = 0.0;
-    for (size_t i = 0; i < a.pixels.size(); ++i) {
-        const glm::vec3 d = glm::abs(a.pixels[i] - reference.pixels[i]);
-        num += double(d.x) + d.y + d.z;
-        den += double(reference.pixels[i].x) + reference.pixels[i].y + reference.pixels[i].z;
-    }
-    return den > 0.0 ? num / den : num;
-}
-
-double total(const Image& image) {
-    double s = 0.0;
-    for (const glm::vec3& p : image.pixels) s += double(p.x) + p.y + p.z;
-    return s;
-}
-
 TEST_F(LpvRsmGpu, SurfaceIndirectAgainstPathTracer) {
     // One diffuse bounce of the spot light (what the RSM seed carries) on every visible surface, from the
     // surface path tracer in the same scene without its medium (optical thickness ~1e-3 across: the
@@ -329,18 +300,18 @@ TEST_F(LpvRsmGpu, SurfaceIndirectAgainstPathTracer) {
     ASSERT_TRUE(allFinite(lpv));
     settings.rsmSeed = false;
     const Image noSeed = renderSurfaceIndirect(scene, settings, "rsm_lpv_indirect_noseed");
-    const double err = relativeL1(blocks(lpv, 8), blocks(ref, 8)), ratio = total(lpv) / total(ref);
-    const double errNoSeed = relativeL1(blocks(noSeed, 8), blocks(ref, 8));
+    const double err = relativeL1(blockMeans(lpv, 8), blockMeans(ref, 8)), ratio = total(lpv) / total(ref);
+    const double errNoSeed = relativeL1(blockMeans(noSeed, 8), blockMeans(ref, 8));
     int n = 0;
     const double wallLpv = wallMean(scene, lpv, &n), wallRef = wallMean(scene, ref, &n);
     const Image mask = wallMask(scene);
-    const double errWall = relativeL1(blocks(masked(lpv, mask), 8), blocks(masked(ref, mask), 8));
+    const double errWall = relativeL1(blockMeans(masked(lpv, mask), 8), blockMeans(masked(ref, mask), 8));
     for (int iterations : {8, 32}) {
         settings.rsmSeed = true;
         settings.iterations = iterations;
         const Image sweep = renderSurfaceIndirect(scene, settings, "rsm_lpv_sweep");
         std::printf("  %2d steps: rel. L1 (8x8 blocks) %.3f, wall %.3f, total ratio %.3f, wall mean ratio %.3f\n", iterations,
-                    relativeL1(blocks(sweep, 8), blocks(ref, 8)), relativeL1(blocks(masked(sweep, mask), 8), blocks(masked(ref, mask), 8)),
+                    relativeL1(blockMeans(sweep, 8), blockMeans(ref, 8)), relativeL1(blockMeans(masked(sweep, mask), 8), blockMeans(masked(ref, mask), 8)),
                     total(sweep) / total(ref), wallMean(scene, sweep, &n) / wallRef);
     }
     std::printf("floor-wall 96x72, LPV 16^3 x 16 steps, RSM 64^2: surface indirect rel. L1 (8x8 blocks) %.3f, on the wall "

@@ -21,9 +21,14 @@
 #include "shared/medium.h"
 #include "shared/scene.h"
 #include "tests/support/headless_gl45.h"
+#include "tests/support/image_compare.h"
 
 namespace lw::media {
 namespace {
+
+using lw::test::allFinite;
+using lw::test::total;
+using lw::test::relativeL1;
 
 constexpr int kWidth = 128;
 constexpr int kHeight = 96;
@@ -56,28 +61,6 @@ Image render(VolumetricRenderer& r, const Scene& scene, const Camera& camera, Vo
     Image image = target.readLinear();
     dump(image, name);
     return image;
-}
-
-bool allFinite(const Image& image) {
-    for (const glm::vec3& p : image.pixels)
-        if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) return false;
-    return true;
-}
-
-double sum(const Image& image) {
-    double s = 0.0;
-    for (const glm::vec3& p : image.pixels) s += double(p.x) + p.y + p.z;
-    return s;
-}
-
-double relativeL1(const Image& a, const Image& reference) {
-    double num = 0.0, den = 0.0;
-    for (size_t i = 0; i < a.pixels.size(); ++i) {
-        const glm::vec3 d = glm::abs(a.pixels[i] - reference.pixels[i]);
-        num += double(d.x) + d.y + d.z;
-        den += double(reference.pixels[i].x) + reference.pixels[i].y + reference.pixels[i].z;
-    }
-    return den > 0.0 ? num / den : num;
 }
 
 // The unshadowed airlight of every volumetric spot light per pixel, on the CPU in double (shared/medium):
@@ -175,7 +158,7 @@ TEST_F(VolumetricGpu, NoOccludersLightVolumeEqualsAnalyticAirlight) {
     const Image ref = analyticImage(scene, scene.camera);
     dump(ref, "open_analytic");
     ASSERT_TRUE(allFinite(lv));
-    ASSERT_GT(sum(ref), 1.0);
+    ASSERT_GT(total(ref), 1.0);
     // 1%: the cone's rim is a 4 x 127-sided polygon here and the grid's far cap is flat between vertices.
     EXPECT_LT(relativeL1(lv, ref), 0.01);
     const Image rm = render(*r, scene, scene.camera, VolumetricMethod::RayMarch, 512, "open_raymarch512");
@@ -212,7 +195,7 @@ TEST_F(VolumetricGpu, EyeInsideTheLitVolume) {
     const Image ref = analyticImage(scene, camera);
     dump(ref, "inside_analytic");
     ASSERT_TRUE(allFinite(lv));
-    ASSERT_GT(sum(ref), 1.0);
+    ASSERT_GT(total(ref), 1.0);
     EXPECT_LT(relativeL1(lv, ref), 0.01);
 
     // And in the fog hall, standing in the sun's shaft behind the window.
@@ -225,7 +208,7 @@ TEST_F(VolumetricGpu, EyeInsideTheLitVolume) {
     const Image lvf = render(*rf, fog, inBeam, VolumetricMethod::LightVolume, 0, "fog_inside_lightvolume");
     const Image rmf = render(*rf, fog, inBeam, VolumetricMethod::RayMarch, 1024, "fog_inside_raymarch1024");
     ASSERT_TRUE(allFinite(lvf));
-    ASSERT_GT(sum(rmf), 1.0);
+    ASSERT_GT(total(rmf), 1.0);
     EXPECT_LT(relativeL1(lvf, rmf), 0.05);
 }
 
@@ -241,7 +224,7 @@ TEST_F(VolumetricGpu, FogLightVolumeMatchesHighStepRayMarch) {
     const Image rm16 = render(*r, fog, fog.camera, VolumetricMethod::RayMarch, 16, "fog_raymarch16");
     ASSERT_TRUE(allFinite(lv));
     ASSERT_TRUE(allFinite(rm));
-    ASSERT_GT(sum(rm), 1.0);
+    ASSERT_GT(total(rm), 1.0);
     const double errLv = relativeL1(lv, rm), err16 = relativeL1(rm16, rm);
     std::printf("fog 128x96, shadow map 256: light volume vs 1024-step ray march %.4f, 16-step ray march %.4f\n", errLv, err16);
     // Shadow edges differ by up to a texel (grid vertices vs per-sample lookups): a few percent of L1.
@@ -250,7 +233,7 @@ TEST_F(VolumetricGpu, FogLightVolumeMatchesHighStepRayMarch) {
     // beam compared with the unshadowed airlight of the same cone.
     const Image open = analyticImage(fog, fog.camera);
     dump(open, "fog_unshadowed_analytic");
-    EXPECT_LT(sum(lv), 0.9 * sum(open));
+    EXPECT_LT(total(lv), 0.9 * total(open));
 }
 
 TEST_F(VolumetricGpu, FogLightVolumeMatchesRayTracedReference) {
@@ -271,7 +254,7 @@ TEST_F(VolumetricGpu, FogLightVolumeMatchesRayTracedReference) {
     rs.strata = 256;
     const Image ref = reference::renderSingleScattering(fog, embree, fog.lightsAt(0.0), fog.camera, rs);
     dump(ref, "fog_reference");
-    ASSERT_GT(sum(ref), 1.0);
+    ASSERT_GT(total(ref), 1.0);
     const double errLv = relativeL1(lv, ref), errOpen = relativeL1(analyticImage(fog, fog.camera), ref);
     std::printf("fog 128x96, shadow map 256: light volume vs ray-traced reference %.4f, unshadowed %.4f\n", errLv, errOpen);
     // Measured 0.029 (lightwire-media-eval, same settings): about one shadow-map cell of slack at every
