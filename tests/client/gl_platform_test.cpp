@@ -128,6 +128,7 @@ TEST(Shader, FullScreenTriangleDrawsUniformColour) {
     PassTimer timer;
     VertexArray vao = VertexArray::create();  // ES 3.0 draws need a bound VAO only by convention; core GL needs one
     rt.bind();
+    const auto wall0 = std::chrono::steady_clock::now();
     timer.begin("Clear");
     glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
     glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
@@ -139,6 +140,7 @@ TEST(Shader, FullScreenTriangleDrawsUniformColour) {
     glDrawArrays(GL_TRIANGLES, 0, 3);
     timer.end();
     timer.flush();
+    const double wallMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - wall0).count();
     ASSERT_EQ(timer.latest().size(), 2u);
     EXPECT_EQ(timer.latest()[1].name, "Triangle");
     EXPECT_GE(timer.latest()[1].cpuMs, 0.0);
@@ -147,8 +149,10 @@ TEST(Shader, FullScreenTriangleDrawsUniformColour) {
         // the binned scene), so "Clear" may come back without a GPU time; the draw must have one.
         EXPECT_TRUE(timer.latest()[1].hasGpu);
         for (const PassTiming& t : timer.latest()) {
+            // Plausible, not fast: a pass's GPU time lies within the wall time that contains it
+            // (llvmpipe can answer a query with garbage, which PassTimer must drop).
             if (t.hasGpu) {
-                EXPECT_LE(t.gpuMs, 1000.0) << t.name;
+                EXPECT_LE(t.gpuMs, wallMs + 1.0) << t.name;
             }
         }
     }
