@@ -22,9 +22,12 @@ file(REMOVE_RECURSE ${WORK_DIR})
 file(MAKE_DIRECTORY ${WORK_DIR}/corpus ${WORK_DIR}/artifacts)
 # -timeout: one input taking over 10 s is a hang; -rss_limit_mb/-malloc_limit_mb: a decoder must not
 # allocate far beyond kMaxFrameBytes whatever the input says. A fixed seed keeps a failure reproducible.
+# -detect_leaks=0: LeakSanitizer stops the process with ptrace, which containers (CI) may forbid, and
+# then fails at random inputs; the decoders own their memory through RAII containers, and AddressSanitizer
+# still reports every invalid access.
 execute_process(
   COMMAND ${FUZZER} -max_total_time=${SECONDS} -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=512 -seed=4
-          -print_final_stats=1 -artifact_prefix=${WORK_DIR}/artifacts/ ${WORK_DIR}/corpus ${CORPUS}
+          -detect_leaks=0 -print_final_stats=1 -artifact_prefix=${WORK_DIR}/artifacts/ ${WORK_DIR}/corpus ${CORPUS}
   RESULT_VARIABLE result
   OUTPUT_VARIABLE output
   ERROR_VARIABLE output)
