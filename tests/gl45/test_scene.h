@@ -5,19 +5,11 @@
 #include <vector>
 
 #include "shared/scene.h"
+#include "tests/support/test_geometry.h"
 
 namespace lw::gl45::test {
 
-inline void addQuad(Scene& scene, glm::vec3 origin, glm::vec3 u, glm::vec3 v, uint32_t material) {
-    Mesh m;
-    m.material = material;
-    const glm::vec3 n = glm::normalize(glm::cross(u, v));
-    m.positions = {origin, origin + u, origin + u + v, origin + v};
-    m.normals.assign(4, n);
-    m.indices = {0, 1, 2, 0, 2, 3};
-    for (const auto& p : m.positions) scene.bounds.extend(p);
-    scene.meshes.push_back(std::move(m));
-}
+using lw::test::addQuad;
 
 inline void addBox(Scene& scene, glm::vec3 lo, glm::vec3 hi, uint32_t material) {
     const glm::vec3 d = hi - lo;

@@ -25,6 +25,7 @@
 #include "shared/scene.h"
 #include "tests/support/headless_gl45.h"
 #include "tests/support/image_compare.h"
+#include "tests/support/test_geometry.h"
 
 namespace lw::media {
 namespace {
@@ -71,16 +72,7 @@ bool allFinite(const std::vector<glm::vec4>& v) {
     return true;
 }
 
-void addQuad(Scene& s, const glm::vec3& corner, const glm::vec3& u, const glm::vec3& v) {
-    Mesh m;
-    m.name = "quad" + std::to_string(s.meshes.size());
-    const glm::vec3 n = glm::normalize(glm::cross(u, v));
-    m.positions = {corner, corner + u, corner + u + v, corner + v};
-    m.normals = {n, n, n, n};
-    m.indices = {0, 1, 2, 0, 2, 3};
-    for (const glm::vec3& p : m.positions) s.bounds.extend(p);
-    s.meshes.push_back(m);
-}
+using lw::test::addQuad;
 
 // A closed 6 x 4 x 6 m room full of medium (optical thickness ~1.5-3 across), a spot light under the
 // ceiling aiming down past a 1.4 m plate that shadows part of its cone, the camera in a corner.

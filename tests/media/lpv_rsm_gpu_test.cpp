@@ -24,6 +24,7 @@
 #include "shared/scene.h"
 #include "tests/support/headless_gl45.h"
 #include "tests/support/image_compare.h"
+#include "tests/support/test_geometry.h"
 
 namespace lw::media {
 namespace {
@@ -55,17 +56,7 @@ bool allFinite(const std::vector<glm::vec4>& v) {
     return true;
 }
 
-void addQuad(Scene& s, uint32_t material, const glm::vec3& corner, const glm::vec3& u, const glm::vec3& v) {
-    Mesh m;
-    m.name = "quad" + std::to_string(s.meshes.size());
-    m.material = material;
-    const glm::vec3 n = glm::normalize(glm::cross(u, v));
-    m.positions = {corner, corner + u, corner + u + v, corner + v};
-    m.normals = {n, n, n, n};
-    m.indices = {0, 1, 2, 0, 2, 3};
-    for (const glm::vec3& p : m.positions) s.bounds.extend(p);
-    s.meshes.push_back(m);
-}
+using lw::test::addQuad;
 
 // A spot light of intensity I [W/sr] with a hard cone (the media passes' light model, and with
 // cosInner one step inside cosOuter the surface path tracer's smooth cone is hard too) and a range far
@@ -93,8 +84,8 @@ Scene floorAndWall() {
     s.name = "floor-wall";
     s.materials.push_back(Material{"floor", glm::vec3(0.7f, 0.5f, 0.3f), glm::vec3(0.0f)});
     s.materials.push_back(Material{"wall", glm::vec3(0.6f), glm::vec3(0.0f)});
-    addQuad(s, 0, {-3, 0, -3}, {0, 0, 6}, {6, 0, 0});  // floor, normal +y
-    addQuad(s, 1, {3, 0, -3}, {0, 4, 0}, {0, 0, 6});   // wall at x = 3, normal -x
+    addQuad(s, {-3, 0, -3}, {0, 0, 6}, {6, 0, 0}, 0);  // floor, normal +y
+    addQuad(s, {3, 0, -3}, {0, 4, 0}, {0, 0, 6}, 1);   // wall at x = 3, normal -x
     s.lights.push_back(spot({0.5f, 3.5f, 0.0f}, {0, -1, 0}, 0.5f, glm::vec3(40.0f)));
     s.medium = Medium{glm::vec3(1e-4f), glm::vec3(1e-4f), 0.0f};
     s.camera.position = {-2.5f, 2.2f, -2.5f};
@@ -203,7 +194,7 @@ TEST_F(LpvRsmGpu, InjectionConservesTheReflectedFlux) {
     Scene s;
     s.name = "floor";
     s.materials.push_back(Material{"floor", glm::vec3(0.7f, 0.5f, 0.3f), glm::vec3(0.0f)});
-    addQuad(s, 0, {-6, 0, -6}, {0, 0, 12}, {12, 0, 0});
+    addQuad(s, {-6, 0, -6}, {0, 0, 12}, {12, 0, 0}, 0);
     s.lights.push_back(spot({0.3f, 2.0f, -0.2f}, {0, -1, 0}, 0.5f, glm::vec3(10.0f, 20.0f, 30.0f)));
     s.medium = Medium{glm::vec3(0.01f), glm::vec3(0.02f), 0.0f};
     LpvSettings settings;

@@ -12,19 +12,12 @@
 #include "server/reference/media_single_scattering.h"
 #include "shared/medium.h"
 #include "shared/scene.h"
+#include "tests/support/test_geometry.h"
 
 namespace lw::reference {
 namespace {
 
-void addQuad(Scene& s, const glm::vec3& corner, const glm::vec3& u, const glm::vec3& v) {
-    Mesh m;
-    m.name = "quad" + std::to_string(s.meshes.size());
-    const glm::vec3 n = glm::normalize(glm::cross(u, v));
-    m.positions = {corner, corner + u, corner + u + v, corner + v};
-    m.normals = {n, n, n, n};
-    m.indices = {0, 1, 2, 0, 2, 3};
-    s.meshes.push_back(m);
-}
+using lw::test::addQuad;
 
 // A spot light at y = 4 aiming down in a medium; `plateY` > 0 adds a 6 x 6 m plate at that height that
 // covers the whole cone below it, a floor at y = 0 always (it ends rays, it shadows nothing above it).
