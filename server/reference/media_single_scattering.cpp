@@ -9,6 +9,7 @@
 #include <tbb/parallel_for.h>
 
 #include "shared/medium.h"
+#include "shared/pixel_rays.h"
 
 namespace lw::reference {
 namespace {
@@ -91,14 +92,12 @@ Image renderSingleScattering(const Scene& scene, const EmbreeScene& embree, cons
     if (!scene.medium) return Image();
     const int w = settings.width, h = settings.height;
     Image image(w, h);
-    const glm::dmat4 worldFromClip = glm::inverse(glm::dmat4(camera.clipFromView(float(w) / float(h)) * camera.viewFromWorld()));
-    const glm::dvec3 eye(camera.position);
+    const PixelCentreRays rays(camera, w, h);
+    const glm::dvec3 eye = rays.origin();
     tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
         for (int y = rows.begin(); y < rows.end(); ++y) {
             for (int x = 0; x < w; ++x) {
-                const glm::dvec2 ndc((x + 0.5) / w * 2.0 - 1.0, 1.0 - (y + 0.5) / h * 2.0);
-                const glm::dvec4 far = worldFromClip * glm::dvec4(ndc, 1.0, 1.0);
-                const glm::dvec3 dir = glm::normalize(glm::dvec3(far) / far.w - eye);
+                const glm::dvec3 dir = rays.direction(x, y);
                 SurfaceHit hit;
                 const double tMax = embree.intersect(glm::vec3(eye), glm::vec3(dir), std::numeric_limits<float>::infinity(), hit)
                                         ? double(hit.distance)

@@ -19,6 +19,7 @@
 #include "server/reference/media_single_scattering.h"
 #include "shared/image.h"
 #include "shared/medium.h"
+#include "shared/pixel_rays.h"
 #include "shared/scene.h"
 #include "tests/support/headless_gl45.h"
 #include "tests/support/image_compare.h"
@@ -67,13 +68,11 @@ Image render(VolumetricRenderer& r, const Scene& scene, const Camera& camera, Vo
 // rays through pixel centres, as the rasteriser and the ray marcher use.
 Image analyticImage(const Scene& scene, const Camera& camera) {
     Image image(kWidth, kHeight);
-    const glm::dmat4 worldFromClip = glm::inverse(glm::dmat4(camera.clipFromView(float(kWidth) / kHeight) * camera.viewFromWorld()));
+    const PixelCentreRays rays(camera, kWidth, kHeight);
     for (int y = 0; y < kHeight; ++y) {
         for (int x = 0; x < kWidth; ++x) {
-            const glm::dvec2 ndc((x + 0.5) / kWidth * 2.0 - 1.0, 1.0 - (y + 0.5) / kHeight * 2.0);  // row 0 is the top
-            const glm::dvec4 far = worldFromClip * glm::dvec4(ndc, 1.0, 1.0);
-            const glm::dvec3 eye(camera.position);
-            const glm::dvec3 dir = glm::normalize(glm::dvec3(far) / far.w - eye);
+            const glm::dvec3 eye = rays.origin();
+            const glm::dvec3 dir = rays.direction(x, y);
             glm::dvec3 sumL(0.0);
             for (const SceneLight& sl : scene.lights)
                 if (sl.castsVolumetricShadows)
