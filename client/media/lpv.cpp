@@ -417,8 +417,11 @@ void LightPropagationVolume::update(const VolumetricRenderer& volumes) {
     propagate(settings_.iterations);
 }
 
-void LightPropagationVolume::renderSurfaceIndirect(const VolumetricRenderer& volumes, const Camera& camera,
-                                                   GLuint targetFramebuffer, int width, int height) {
+namespace {
+
+// The passes that add their light to the target's (surface indirect, medium scattering): full
+// viewport, every fragment (they clip against the scene distance themselves), additive blending.
+void beginAdditivePass(GLuint targetFramebuffer, int width, int height) {
     glBindFramebuffer(GL_FRAMEBUFFER, targetFramebuffer);
     glViewport(0, 0, width, height);
     glDisable(GL_DEPTH_TEST);
@@ -426,6 +429,13 @@ void LightPropagationVolume::renderSurfaceIndirect(const VolumetricRenderer& vol
     glEnable(GL_BLEND);
     glBlendEquation(GL_FUNC_ADD);
     glBlendFunc(GL_ONE, GL_ONE);
+}
+
+}  // namespace
+
+void LightPropagationVolume::renderSurfaceIndirect(const VolumetricRenderer& volumes, const Camera& camera,
+                                                   GLuint targetFramebuffer, int width, int height) {
+    beginAdditivePass(targetFramebuffer, width, height);
     const GLuint p = surfaceProgram_.handle();
     glUseProgram(p);
     const glm::mat4 clip = camera.clipFromView(float(width) / float(height)) * camera.viewFromWorld();
@@ -456,13 +466,7 @@ std::vector<glm::vec4> LightPropagationVolume::readReflectiveShadowMap(size_t li
 
 void LightPropagationVolume::renderMediumScattering(const VolumetricRenderer& volumes, const Camera& camera,
                                                     GLuint targetFramebuffer, int width, int height) {
-    glBindFramebuffer(GL_FRAMEBUFFER, targetFramebuffer);
-    glViewport(0, 0, width, height);
-    glDisable(GL_DEPTH_TEST);
-    glDisable(GL_CULL_FACE);
-    glEnable(GL_BLEND);
-    glBlendEquation(GL_FUNC_ADD);
-    glBlendFunc(GL_ONE, GL_ONE);
+    beginAdditivePass(targetFramebuffer, width, height);
     const GLuint p = gatherProgram_.handle();
     glUseProgram(p);
     const glm::mat4 clip = camera.clipFromView(float(width) / float(height)) * camera.viewFromWorld();
