@@ -115,6 +115,8 @@ void ClusterGrid::finish() {
             sliceInvDepth_.push_back(1.0f / sliceBegin(c, s));
         }
     }
+    // The assignment's eight-lane path loads eight slices or rows from any start inside a cascade: pad.
+    for (auto* table : {&slopeX_, &slopeY_, &invNormX_, &invNormY_, &sliceDepth_, &sliceInvDepth_}) table->insert(table->end(), kClusterSimdPad, 1.0f);
     // x = +-tanX * depth, y = +-tanY * depth with depth = -z; normals point into the frustum.
     sidePlanes_[0] = glm::normalize(glm::vec3(1.0f, 0.0f, -tanHalfX_));
     sidePlanes_[1] = glm::normalize(glm::vec3(-1.0f, 0.0f, -tanHalfX_));

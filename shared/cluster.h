@@ -26,6 +26,9 @@ namespace lw {
 
 // The fragment shader holds the cascade table in uniform arrays of this size.
 inline constexpr int kMaxCascades = 8;
+// Entries past the end of the grid's slice and edge tables, so that eight-lane loads starting at any slice
+// or row stay inside them (shared/cluster_assign_avx2.h).
+inline constexpr size_t kClusterSimdPad = 8;
 
 struct ClusterConfig {
     // Rows of screen tiles in cascade 0. Tiles are sized from the viewport height (tile px =

@@ -1,12 +1,64 @@
 #include "shared/cluster_assign.h"
 
+#include "shared/cluster_assign_avx2.h"
+
 #include <algorithm>
 #include <barrier>
+#include <cstdlib>
 #include <thread>
 
 #include "shared/log.h"
 
 namespace lw {
+
+bool clusterSimdSupported() {
+#if LW_CLUSTER_AVX2
+    // libgcc's check covers the OS side too (XGETBV: the AVX state is saved on context switches).
+    return __builtin_cpu_supports("avx2");
+#else
+    return false;
+#endif
+}
+
+namespace {
+bool gClusterSimd = clusterSimdSupported() && std::getenv("LIGHTWIRE_NO_SIMD") == nullptr;
+}
+
+bool clusterSimdEnabled() { return gClusterSimd; }
+
+bool setClusterSimd(bool enable) {
+    gClusterSimd = enable && clusterSimdSupported();
+    return gClusterSimd;
+}
+
+namespace detail {
+
+size_t BatchQueues::bytes() const {
+    size_t b = frames.capacity() * sizeof(LightFrame) + views.capacity() * sizeof(ViewLight) + numbers.capacity() * sizeof(uint32_t) +
+               kinds.capacity() * sizeof(CullKind);
+    for (const auto* v : {&za, &z1, &iza, &iz1, &sd, &r2, &sr, &boxKLo, &boxKHi, &zPart, &margin, &rd, &rr, &yz}) b += v->capacity() * sizeof(float);
+    for (const auto* v : {&ty0, &ty1, &sliceBase, &sliceLight, &sliceCascade, &tx0, &tx1, &tangent, &rowBase, &rowLight, &rowCascade})
+        b += v->capacity() * sizeof(int32_t);
+    return b;
+}
+
+// Grown geometrically, so a frame's queues settle after a few batches and stay.
+void BatchQueues::reserveSlices(size_t n) {
+    if (za.size() >= n) return;
+    const size_t size = std::max(n, 2 * za.size());
+    for (auto* v : {&za, &z1, &iza, &iz1, &sd, &r2, &sr, &boxKLo, &boxKHi, &zPart, &margin}) v->resize(size);
+    for (auto* v : {&ty0, &ty1, &sliceBase, &sliceLight, &sliceCascade}) v->resize(size);
+}
+
+void BatchQueues::reserveRows(size_t n) {
+    if (tx0.size() >= n) return;
+    const size_t size = std::max(n, 2 * tx0.size());
+    for (auto* v : {&rd, &rr, &yz}) v->resize(size);
+    for (auto* v : {&tx0, &tx1, &tangent, &rowBase, &rowLight, &rowCascade}) v->resize(size);
+}
+
+}  // namespace detail
+
 namespace {
 
 float importance(const Light& l) { return std::max({l.intensity.r, l.intensity.g, l.intensity.b}); }
@@ -17,49 +69,51 @@ ClusterAssigner::ClusterAssigner(unsigned threads) {
     threads_ = threads != 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
 }
 
+ClusterAssigner::Worker::Worker() : queues(std::make_unique<detail::BatchQueues>()) {}
+ClusterAssigner::Worker::~Worker() = default;
+ClusterAssigner::Worker::Worker(Worker&&) noexcept = default;
+ClusterAssigner::Worker& ClusterAssigner::Worker::operator=(Worker&&) noexcept = default;
+
 // Pass 1 (per worker, over its share of the lights): the runs of clusters each light reaches, appended
 // to the worker's scratch, and a per-cluster count. Then one prefix sum over clusters and workers gives each
 // worker its write cursor per cluster, so pass 2 scatters without atomics and the order inside a cluster
-// is ascending light number whatever the thread count.
-template <class Workers, class Traverse>
-static void runPasses(unsigned workerCount, std::span<const Light> lights, uint32_t clusterCount, const std::vector<uint32_t>& globals,
-                      Workers& workers, ClusterLists& out, Traverse&& traverse) {
+// is ascending light number whatever the thread count. traverse(worker, begin, end, visit) calls
+// visit(light, first cluster, count) for the runs of lights [begin, end), in light order.
+template <class Traverse>
+void ClusterAssigner::runPasses(unsigned workerCount, std::span<const Light> lights, uint32_t clusterCount, ClusterLists& out, Traverse&& traverse) {
     const size_t n = lights.size();
     const size_t per = (n + workerCount - 1) / std::max(1u, workerCount);
     out.ranges.resize(clusterCount);
-    out.globalCount = static_cast<uint32_t>(globals.size());
+    out.globalCount = static_cast<uint32_t>(globals_.size());
     auto prefix = [&]() noexcept {
-        uint64_t running = globals.size();
+        uint64_t running = globals_.size();
         for (uint32_t cl = 0; cl < clusterCount; ++cl) {
             const uint64_t begin = running;
             for (unsigned w = 0; w < workerCount; ++w) {
-                const uint32_t count = workers[w].counts[cl];
-                workers[w].counts[cl] = static_cast<uint32_t>(running);
+                const uint32_t count = workers_[w].counts[cl];
+                workers_[w].counts[cl] = static_cast<uint32_t>(running);
                 running += count;
             }
             out.ranges[cl] = ClusterRange{static_cast<uint32_t>(begin), static_cast<uint32_t>(running - begin)};
         }
         out.indices.resize(running);
-        std::copy(globals.begin(), globals.end(), out.indices.begin());
+        std::copy(globals_.begin(), globals_.end(), out.indices.begin());
     };
     auto work = [&](unsigned w, auto& sync) {
-        auto& wk = workers[w];
+        Worker& wk = workers_[w];
         const size_t b = std::min(n, w * per), e = std::min(n, b + per);
         wk.spans.clear();
-        wk.lightEnds.clear();
         // Counted as a difference array (+1 where a run starts, -1 past its end): O(1) per run instead of
         // per pair, then one running sum over the clusters. Unsigned wrap-around cancels exactly.
         wk.counts.assign(clusterCount + 1u, 0u);
         uint32_t* counts = wk.counts.data();
-        for (size_t i = b; i < e; ++i) {
-            traverse(lights[i], [&](uint32_t first, uint32_t count) {
-                wk.spans.push_back(first);
-                wk.spans.push_back(count);
-                ++counts[first];
-                --counts[first + count];
-            });
-            wk.lightEnds.push_back(static_cast<uint32_t>(wk.spans.size()));
-        }
+        traverse(wk, b, e, [&](uint32_t light, uint32_t first, uint32_t count) {
+            wk.spans.push_back(light);
+            wk.spans.push_back(first);
+            wk.spans.push_back(count);
+            ++counts[first];
+            --counts[first + count];
+        });
         uint32_t running = 0;
         for (uint32_t cl = 0; cl < clusterCount; ++cl) {
             running += counts[cl];
@@ -68,15 +122,12 @@ static void runPasses(unsigned workerCount, std::span<const Light> lights, uint3
         sync();
         uint32_t* indices = out.indices.data();
         const uint32_t* spans = wk.spans.data();
-        uint32_t at = 0;
-        for (size_t i = b; i < e; ++i) {
-            const uint32_t end = wk.lightEnds[i - b];
-            const uint32_t light = static_cast<uint32_t>(i);
-            for (; at < end; at += 2) {
-                uint32_t* cursor = counts + spans[at];
-                const uint32_t runLength = spans[at + 1];
-                for (uint32_t k = 0; k < runLength; ++k) indices[cursor[k]++] = light;
-            }
+        const size_t words = wk.spans.size();
+        for (size_t at = 0; at < words; at += 3) {
+            const uint32_t light = spans[at];
+            uint32_t* cursor = counts + spans[at + 1];
+            const uint32_t runLength = spans[at + 2];
+            for (uint32_t k = 0; k < runLength; ++k) indices[cursor[k]++] = light;
         }
     };
     if (workerCount <= 1) {
@@ -91,7 +142,6 @@ static void runPasses(unsigned workerCount, std::span<const Light> lights, uint3
     work(0, sync);
 }
 
-
 void ClusterAssigner::assign(const ClusterGrid& grid, const glm::mat4& viewFromWorld, std::span<const Light> lights, ClusterLists& out) {
     stats_ = AssignStats{};
     globals_.clear();
@@ -100,11 +150,22 @@ void ClusterAssigner::assign(const ClusterGrid& grid, const glm::mat4& viewFromW
     unsigned workerCount = lights.size() >= parallelThreshold_ ? threads_ : 1u;
     workerCount = static_cast<unsigned>(std::clamp<size_t>(std::min<size_t>(workerCount, lights.size() / 256 + 1), 1, 256));
     if (workers_.size() < workerCount) workers_.resize(workerCount);
-    auto traverse = [&grid, &viewFromWorld](const Light& l, auto&& visit) {
-        if (l.type == LightType::Directional) return;
-        forEachClusterSpan(grid, toViewLight(l, viewFromWorld), visit);
-    };
-    runPasses(workerCount, lights, grid.clusterCount(), globals_, workers_, out, traverse);
+    stats_.simd = detail::clusterSimdActive();
+    if (stats_.simd) {
+#if LW_CLUSTER_AVX2
+        runPasses(workerCount, lights, grid.clusterCount(), out, [&](Worker& wk, size_t b, size_t e, auto&& visit) {
+            detail::clusterSpansBatchAvx2(grid, viewFromWorld, lights.subspan(b, e - b), static_cast<uint32_t>(b), *wk.queues, visit);
+        });
+#endif
+    } else {
+        runPasses(workerCount, lights, grid.clusterCount(), out, [&](Worker&, size_t b, size_t e, auto&& visit) {
+            for (size_t i = b; i < e; ++i) {
+                if (lights[i].type == LightType::Directional) continue;
+                const uint32_t light = static_cast<uint32_t>(i);
+                forEachClusterSpan(grid, toViewLight(lights[i], viewFromWorld), [&](uint32_t first, uint32_t count) { visit(light, first, count); });
+            }
+        });
+    }
     stats_.threads = workerCount;
     finishLists(lights, out, workerCount);
 }
@@ -119,7 +180,7 @@ void ClusterAssigner::assignTiles(const ClusterGrid& grid, const std::vector<flo
     const Cascade& k = grid.cascades().front();
     const ClusterView& view = grid.view();
     const float tanX = grid.tanHalfX(), tanY = grid.tanHalfY();
-    auto traverse = [&](const Light& l, auto&& visit) {
+    auto tileSpans = [&](const Light& l, auto&& visit) {
             if (l.type == LightType::Directional) return;
             const ViewLight v = toViewLight(l, viewFromWorld);
             const float d = -v.sphereCenter.z;
@@ -152,7 +213,12 @@ void ClusterAssigner::assignTiles(const ClusterGrid& grid, const std::vector<flo
                 }
             }
     };
-    runPasses(1u, lights, grid.clusterCount(), globals_, workers_, out, traverse);
+    runPasses(1u, lights, grid.clusterCount(), out, [&](Worker&, size_t b, size_t e, auto&& visit) {
+        for (size_t i = b; i < e; ++i) {
+            const uint32_t light = static_cast<uint32_t>(i);
+            tileSpans(lights[i], [&](uint32_t first, uint32_t count) { visit(light, first, count); });
+        }
+    });
     stats_.threads = 1;
     finishLists(lights, out, 1);
 }
@@ -161,16 +227,14 @@ void ClusterAssigner::finishLists(std::span<const Light> lights, ClusterLists& o
     stats_.pairs = out.indices.size() - out.globalCount;
     uint32_t inView = out.globalCount;
     for (unsigned w = 0; w < workerCount; ++w) {
-        uint32_t prev = 0;
-        for (uint32_t end : workers_[w].lightEnds) {
-            inView += end > prev;
-            prev = end;
-        }
+        // Runs come in light order: count the changes of light.
+        const std::vector<uint32_t>& spans = workers_[w].spans;
+        for (size_t at = 0; at < spans.size(); at += 3) inView += at == 0 || spans[at] != spans[at - 3];
     }
     stats_.lightsInView = inView;
     if (out.indices.size() > indexCapacity_) dropToCapacity(lights, out);
     size_t bytes = globals_.capacity() * sizeof(uint32_t) + out.ranges.capacity() * sizeof(ClusterRange) + out.indices.capacity() * sizeof(uint32_t);
-    for (const auto& w : workers_) bytes += (w.spans.capacity() + w.lightEnds.capacity() + w.counts.capacity()) * sizeof(uint32_t);
+    for (const auto& w : workers_) bytes += (w.spans.capacity() + w.counts.capacity()) * sizeof(uint32_t) + w.queues->bytes();
     stats_.cpuBytes = bytes;
 }
 

@@ -13,6 +13,7 @@
 // each over-full cluster keeps its most important lights (largest peak intensity) and the rest are
 // dropped; stats().droppedPairs says how many, and the first time it happens a warning is logged.
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -22,6 +23,18 @@
 #include "shared/light.h"
 
 namespace lw {
+
+namespace detail {
+struct BatchQueues;
+}
+
+// Whether the assignment runs its batched AVX2 traversal (shared/cluster_assign_avx2.h): on where the CPU
+// supports it, unless LIGHTWIRE_NO_SIMD is set in the environment. setClusterSimd(false) forces the
+// scalar traversal (the benchmark compares the two side by side, a test checks they agree);
+// setClusterSimd(true) turns it back on where supported. Both return the state now in effect.
+bool clusterSimdSupported();
+bool clusterSimdEnabled();
+bool setClusterSimd(bool enable);
 
 struct ClusterRange {
     uint32_t offset = 0;  // into ClusterLists::indices
@@ -41,6 +54,7 @@ struct AssignStats {
     uint64_t droppedPairs = 0;  // pairs dropped to fit indexCapacity
     uint32_t lightsInView = 0;  // lights assigned to at least one cluster, plus global lights
     uint32_t threads = 1;
+    bool simd = false;          // the batched AVX2 traversal ran
     size_t cpuBytes = 0;        // scratch + output held by the assigner and the lists it filled
 };
 
@@ -66,11 +80,17 @@ public:
 
 private:
     struct Worker {
-        std::vector<uint32_t> spans;       // pass 1: (first cluster, count) runs of each light, light after light
-        std::vector<uint32_t> lightEnds;   // end of each light's runs in spans (in uint32 words)
-        std::vector<uint32_t> counts;      // per cluster (+1): run starts minus run ends, then counts, then write cursors
+        Worker();
+        ~Worker();
+        Worker(Worker&&) noexcept;
+        Worker& operator=(Worker&&) noexcept;
+        std::vector<uint32_t> spans;   // pass 1: (light, first cluster, count) of each run, in light order
+        std::vector<uint32_t> counts;  // per cluster (+1): run starts minus run ends, then counts, then write cursors
+        std::unique_ptr<detail::BatchQueues> queues;  // the batched traversal's scratch
     };
     void finishLists(std::span<const Light> lights, ClusterLists& out, unsigned workers);
+    template <class Traverse>
+    void runPasses(unsigned workerCount, std::span<const Light> lights, uint32_t clusterCount, ClusterLists& out, Traverse&& traverse);
     void dropToCapacity(std::span<const Light> lights, ClusterLists& out);
 
     unsigned threads_ = 1;

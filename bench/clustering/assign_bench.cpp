@@ -1,5 +1,6 @@
 // CPU cluster light assignment (shared/cluster_assign.h) at 1080p: 1k, 10k, 100k lights; one thread
-// (target: <= 1 ms for 10k lights on one core of the CI machine) and all threads. Counters: clusters,
+// (target: <= 1 ms for 10k lights on one core of the CI machine) and all threads; the batched AVX2
+// traversal and, side by side, the scalar one. Counters: clusters,
 // light-cluster pairs, and the CPU bytes the structures hold.
 #include <benchmark/benchmark.h>
 
@@ -11,7 +12,17 @@
 
 namespace {
 
-void assignBench(benchmark::State& state, unsigned threads) {
+// The batched AVX2 traversal where the CPU has it; the scalar one side by side (BM_*Scalar).
+bool setClusterSimdOrSkip(benchmark::State& state, bool simd) {
+    if (lw::setClusterSimd(simd) != simd) {
+        state.SkipWithError("this CPU has no AVX2: only the scalar traversal runs here");
+        return true;
+    }
+    return false;
+}
+
+void assignBench(benchmark::State& state, unsigned threads, bool simd = true) {
+    if (setClusterSimdOrSkip(state, simd)) return;
     const size_t n = static_cast<size_t>(state.range(0));
     const lw::Camera cam = lw::bench::atriumCamera();
     lw::ClusterView view;
@@ -34,12 +45,14 @@ void assignBench(benchmark::State& state, unsigned threads) {
     state.counters["clusters"] = grid.clusterCount();
     state.counters["pairs"] = static_cast<double>(assigner.stats().pairs);
     state.counters["threads"] = assigner.stats().threads;
+    state.counters["simd"] = assigner.stats().simd ? 1 : 0;
     state.counters["cpuKiB"] = static_cast<double>(assigner.stats().cpuBytes + grid.cpuBytes()) / 1024.0;
     state.counters["lights/s"] = benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate);
 }
 
 void BM_AssignOneThread(benchmark::State& state) { assignBench(state, 1); }
 void BM_AssignAllThreads(benchmark::State& state) { assignBench(state, 0); }
+void BM_AssignOneThreadScalar(benchmark::State& state) { assignBench(state, 1, false); }
 
 void BM_GridBuild1080p(benchmark::State& state) {
     lw::ClusterView view;
@@ -56,6 +69,7 @@ void BM_GridBuild1080p(benchmark::State& state) {
 
 // Args: lights, cascade-0 tile rows (0 = the ClusterConfig default).
 BENCHMARK(BM_AssignOneThread)->ArgsProduct({{1000, 10000, 100000}, {0}})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_AssignOneThreadScalar)->ArgsProduct({{1000, 10000, 100000}, {0}})->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_AssignAllThreads)->ArgsProduct({{1000, 10000, 100000}, {0}})->Unit(benchmark::kMillisecond)->UseRealTime();
 // How the cost follows the grid's resolution.
 BENCHMARK(BM_AssignOneThread)->ArgsProduct({{10000}, {4, 6, 8, 12, 16}})->Unit(benchmark::kMillisecond);

@@ -330,6 +330,48 @@ TEST(ClusterAssign, ThreadCountDoesNotChangeTheLists) {
     }
 }
 
+// The batched AVX2 traversal (shared/cluster_assign_avx2.h) mirrors the scalar one operation for
+// operation: the lists must be identical, on awkward lights and on grids that take several eight-lane
+// passes per slice (more than 8 rows) and per cascade (more than 8 slices), with the camera inside lights
+// and near planes from 1e-4 m.
+TEST(ClusterAssign, BatchedAvx2EqualsScalar) {
+    if (!clusterSimdSupported()) GTEST_SKIP() << "this CPU has no AVX2";
+    struct Case {
+        int width, height, tilesY, cascades;
+        float nearMeters;
+    };
+    const Case cases[] = {{1920, 1080, 8, 3, 0.05f}, {320, 180, 16, 4, 0.05f}, {640, 480, 4, 2, 1e-4f}, {1280, 720, 12, 7, 0.01f}, {97, 61, 3, 1, 0.3f}};
+    int seed = 40;
+    for (const Case& c : cases) {
+        Camera cam = testCamera();
+        cam.nearMeters = c.nearMeters;
+        ClusterView v = view1080();
+        v.width = c.width;
+        v.height = c.height;
+        v.nearMeters = c.nearMeters;
+        ClusterConfig config;
+        config.tilesY = c.tilesY;
+        config.cascadeCount = c.cascades;
+        const ClusterGrid g = ClusterGrid::build(config, v);
+        const std::vector<Light> lights = awkwardLights(cam, 3000, static_cast<uint32_t>(++seed));
+        ClusterAssigner assigner(1);
+        ClusterLists scalar, batched;
+        ASSERT_FALSE(setClusterSimd(false));
+        assigner.assign(g, cam.viewFromWorld(), lights, scalar);
+        EXPECT_FALSE(assigner.stats().simd);
+        ASSERT_TRUE(setClusterSimd(true));
+        assigner.assign(g, cam.viewFromWorld(), lights, batched);
+        EXPECT_TRUE(assigner.stats().simd);
+        EXPECT_GT(scalar.indices.size(), 1000u);
+        ASSERT_EQ(scalar.indices, batched.indices) << c.width << "x" << c.height << " tilesY " << c.tilesY;
+        ASSERT_EQ(scalar.ranges.size(), batched.ranges.size());
+        for (size_t i = 0; i < scalar.ranges.size(); ++i) {
+            ASSERT_EQ(scalar.ranges[i].offset, batched.ranges[i].offset);
+            ASSERT_EQ(scalar.ranges[i].count, batched.ranges[i].count);
+        }
+    }
+}
+
 TEST(ClusterAssign, DirectionalLightsAreGlobal) {
     const Camera cam = testCamera();
     const ClusterGrid g = ClusterGrid::build(ClusterConfig{}, view1080());
