@@ -7,6 +7,16 @@
 //   clustered_bench --scene <build>/scenes/atrium/atrium.gltf                 # 1920x1080, 1k..1M lights
 //   clustered_bench --scene ... --lights 1000,100000 --modes clustered,tiled --frames 9 --tile 32
 //   clustered_bench --scene ... --traversal thread          # one thread per cluster instead of 32 lanes
+//   clustered_bench --scene ... --lighting-table --views 5 --lights 10000 --width 480 --height 270
+//       # lighting computations of exact, tiled, clustered 3D and 5D (--normal-grid) at --views views
+//       # along the scene's first camera path, and whether 5D pays on each (see printLightingTable)
+//
+// Does 5D pay? On the atrium's flythrough (5 views, 3x3 cells a face, 32-px tiles at 960x540) 5D
+// evaluates 9-23 % fewer light-sample pairs than 3D; net of its 2-3x traversal tests it pays on every
+// view with 100k lights (net +1.1M..+3.3M pairs of ~20M) and on none with 10k (net -0.05M..-0.7M), nor at
+// 480x270 with 16-px tiles (fewer samples share each cluster's cost). Reproduce with
+//   clustered_bench --scene <build>/scenes/atrium/atrium.gltf --lighting-table --views 5
+//                   --lights 10000,100000 --width 960 --height 540 --tile 32         (one line)
 //
 // Lights: 80 % points, 20 % spots, uniform in the scene's bounds; ranges are set from the light density
 // so that about --overlap lights reach an average point of the volume (x0.5..1.5 jitter), which keeps
@@ -43,6 +53,10 @@ struct Args {
     float overlap = 8.0f;
     uint32_t seed = 1;
     bool groupTraversal = true;
+    bool lightingTable = false;
+    int views = 5;
+    int normalGrid = 3;
+    bool pageTable = false;
 };
 
 [[noreturn]] void usage(const std::string& bad) {
@@ -50,7 +64,8 @@ struct Args {
                  "clustered_bench: bad argument '%s'\n"
                  "usage: clustered_bench [--scene FILE.gltf] [--width W] [--height H] [--lights N,N,...]\n"
                  "                       [--modes clustered,clustered-forward,tiled,brute] [--brute-max N] [--frames F] [--tile PX]\n"
-                 "                       [--overlap K] [--seed S] [--traversal group|thread]\n",
+                 "                       [--overlap K] [--seed S] [--traversal group|thread] [--page-table]\n"
+                 "                       [--lighting-table [--views V] [--normal-grid N]]\n",
                  bad.c_str());
     std::exit(2);
 }
@@ -80,7 +95,11 @@ Args parse(int argc, char** argv) {
             const std::string v = next();
             if (v != "group" && v != "thread") usage(s + " " + v);
             a.groupTraversal = v == "group";
-        } else if (s == "--brute-max") a.bruteMaxLights = uint32_t(number(next(), 0, 1e8));
+        } else if (s == "--lighting-table") a.lightingTable = true;
+        else if (s == "--page-table") a.pageTable = true;
+        else if (s == "--views") a.views = int(number(next(), 1, 1000));
+        else if (s == "--normal-grid") a.normalGrid = int(number(next(), 1, 16));
+        else if (s == "--brute-max") a.bruteMaxLights = uint32_t(number(next(), 0, 1e8));
         else if (s == "--lights") {
             a.lights.clear();
             std::stringstream list(next());
@@ -131,6 +150,68 @@ double median(std::vector<double> v) {
 
 double mib(size_t bytes) { return double(bytes) / (1024.0 * 1024.0); }
 
+// Lighting computations (light-sample pairs evaluated: DESIGN.md's hardware-independent figure) of the
+// tiled baseline and of 3D and 5D clustering, with the exact count, at evenly spaced times along the
+// scene's first camera path. 5D (Olsson, Billeter, Assarsson 2012) shades fewer pairs but has more
+// active clusters, so more traversal and list work; "net" counts its shading saved minus the extra
+// traversal tests (one sphere/box test ~ one light evaluation, both a few dozen flops), and 5D pays on
+// a view where net > 0.
+int printLightingTable(const Args& args, const lw::Scene& scene, lw::gl::EglContext& context) {
+    if (scene.cameraPaths.empty()) {
+        std::fprintf(stderr, "clustered_bench: --lighting-table needs a scene with a camera path (sidecar cameraPaths)\n");
+        return 1;
+    }
+    const auto& [pathName, keys] = *scene.cameraPaths.begin();
+    std::string error;
+    lw::gl45::GpuClusterConfig config3;
+    config3.tilePx = args.tile;
+    config3.groupTraversal = args.groupTraversal;
+    config3.pageTable = args.pageTable;
+    lw::gl45::GpuClusterConfig config5 = config3;
+    config5.normalGrid = args.normalGrid;
+    auto three = lw::gl45::ClusteredDeferredRenderer::create(scene, error, config3);
+    auto five = three ? lw::gl45::ClusteredDeferredRenderer::create(scene, error, config5) : nullptr;
+    if (!three || !five) {
+        std::fprintf(stderr, "clustered_bench: %s\n", error.c_str());
+        return 1;
+    }
+    const float end = keys.empty() ? 0.0f : keys.back().timeSeconds;
+    std::printf("# %s\n# scene %s, path '%s', %dx%d, tile %d px, 5D: %d x %d cells a cube face (%d cones)\n",
+                context.description().c_str(), scene.name.c_str(), pathName.c_str(), args.width, args.height, args.tile,
+                args.normalGrid, args.normalGrid, 6 * args.normalGrid * args.normalGrid);
+    std::printf("%8s %6s %8s %12s %12s %12s %12s %8s %8s %11s %11s %12s %5s\n", "lights", "t s", "samples", "exact", "tiled",
+                "clustered3D", "clustered5D", "act3D", "act5D", "tests3D", "tests5D", "net5D", "pays");
+    for (uint32_t n : args.lights) {
+        const std::vector<lw::Light> lights = randomLights(scene, n, args.overlap, args.seed);
+        three->setLights(lights);
+        five->setLights(lights);
+        for (int v = 0; v < args.views; ++v) {
+            const double t = args.views == 1 ? 0.0 : double(end) * double(v) / double(args.views - 1);
+            lw::gl45::GpuFrameParams params;
+            params.camera = lw::cameraOnPath(scene, pathName, t).value_or(scene.camera);
+            three->render(params, GpuShadingMode::Tiled, args.width, args.height);
+            const lw::gl45::GpuLightingCounts tiled = three->countLighting();
+            three->render(params, GpuShadingMode::Clustered, args.width, args.height);
+            const lw::gl45::GpuLightingCounts c3 = three->countLighting();
+            const lw::gl45::GpuClusterStats s3 = three->stats();
+            five->render(params, GpuShadingMode::Clustered, args.width, args.height);
+            const lw::gl45::GpuLightingCounts c5 = five->countLighting();
+            const lw::gl45::GpuClusterStats s5 = five->stats();
+            // 3D lists miss no light that reaches a sample (the gl45 tests check it), so its count is exact.
+            const long long net = (long long)c3.evaluated - (long long)c5.evaluated - ((long long)s5.traversalTests - (long long)s3.traversalTests);
+            std::printf("%8u %6.1f %8llu %12llu %12llu %12llu %12llu %8u %8u %11llu %11llu %12lld %5s\n", n, t,
+                        (unsigned long long)c3.samples, (unsigned long long)c3.exact, (unsigned long long)tiled.evaluated,
+                        (unsigned long long)c3.evaluated, (unsigned long long)c5.evaluated, s3.activeClusters, s5.activeClusters,
+                        (unsigned long long)s3.traversalTests, (unsigned long long)s5.traversalTests, net, net > 0 ? "yes" : "no");
+            std::fflush(stdout);
+        }
+    }
+    std::printf("# exact: light-sample pairs where the light reaches the sample; tiled/clustered3D/clustered5D: pairs\n"
+                "# evaluated; act: active clusters; tests: AssignCount's sphere/box tests; net5D = (3D - 5D\n"
+                "# evaluated) - (5D - 3D tests): 5D pays on a view where it is > 0.\n");
+    return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -148,9 +229,11 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "clustered_bench: no GL 4.5 core context: %s\n", error.c_str());
         return 1;
     }
+    if (args.lightingTable) return printLightingTable(args, scene, *context);
     lw::gl45::GpuClusterConfig config;
     config.tilePx = args.tile;
     config.groupTraversal = args.groupTraversal;
+    config.pageTable = args.pageTable;
     auto renderer = lw::gl45::ClusteredDeferredRenderer::create(scene, error, config);
     if (!renderer) {
         std::fprintf(stderr, "clustered_bench: %s\n", error.c_str());
@@ -186,7 +269,7 @@ int main(int argc, char** argv) {
             }
             const lw::gl45::GpuLightingCounts counts = renderer->countLighting();
             const lw::gl45::GpuMemory mem = renderer->memory();
-            const lw::gl45::GpuClusterStats& st = renderer->stats();
+            const lw::gl45::GpuClusterStats st = renderer->stats();
             std::printf("%9u %-17s", n, lw::gl45::toString(mode));
             double total = 0.0;
             for (const char* p : passes) {
@@ -212,6 +295,6 @@ int main(int argc, char** argv) {
     }
     std::printf("# eval/s, exact/s: lighting computations per sample. bvh+asg: LightBvh + AssignCount + AssignFill\n"
                 "# (issue 6's 'assigned'); gpu ms: the sum of the passes.\n"
-                "# wall ms includes the two read-backs a frame (active count, list length) and the timer flush.\n");
+                "# wall ms: render + timer flush + glFinish; the frame reads nothing back (sizes stay on the GPU).\n");
     return 0;
 }

@@ -10,6 +10,11 @@ set(LIGHTWIRE_GL45_SHADERS
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_assign.comp
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/deferred_shade.comp
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/clustered_forward.frag
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/cluster_dispatch.comp
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/cluster_pages.comp
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/cone_support.comp
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/transparent_flag.frag
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/transparent_forward.frag
 )
 set(LIGHTWIRE_GL45_SHADERS ${LIGHTWIRE_GL45_SHADERS} CACHE INTERNAL "GLSL 4.50 compute shaders of the gl45 path")
 

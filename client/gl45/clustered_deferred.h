@@ -6,14 +6,18 @@
 //   GBuffer   rasterise the scene: world position + view depth, normal, albedo (also the depth pre-pass)
 //   LightBvh  view-space light spheres, their bounds (reduction), 30-bit Morton codes, radix sort
 //             (gpu_primitives), 32-wide nodes whose boxes are reductions of their children
-//   Keys      per sample: cluster key from the screen tile and an exponential depth slice, and §5.1's
-//             10x10x10 occupancy bits of the sample inside its cluster, merged with atomicOr
-//   Compact   active clusters = stream compaction of the clusters whose bits are non-zero
+//   Keys      per sample: cluster key from the screen tile and an exponential depth slice (5D: and the
+//             normal's cube-face cell), and §5.1's 10x10x10 occupancy bits of the sample inside its
+//             cluster, merged with atomicOr; transparent geometry then flags its fragments' clusters
+//   Compact   active clusters = stream compaction of the clusters whose bits are non-zero (page table:
+//             compaction of the flagged pages, then of the clusters inside them)
 //   Bounds    explicit view-space box of each active cluster from its bits
 //   AssignCount, AssignFill
 //             BVH traversal per active cluster: count, scan (gpu_primitives), then write compact lists
 //   Shade     per sample: the lights of its cluster's list, the shared/light.h model
 //   Forward   (ClusteredForward instead of Shade) the geometry again, depth test EQUAL, same lists
+//   Transparent  (only with transparent geometry) its fragments shaded with their clusters' lists and
+//             blended over the image
 //
 // Tiled mode runs the same passes with one depth slice per tile and the tile's min/max sample depth
 // (the tiled baseline of Paper IV and §5.2; its boxes also use the x/y occupancy bits, so they are, if
@@ -21,8 +25,20 @@
 // every light at every sample.
 // Directional lights have no finite volume: they are shaded at every sample and kept out of the BVH.
 //
-// The active-cluster count and the total list length are read back (two small waits a frame) to size
-// the dispatches and the list buffer; both reads happen between timed passes.
+// No read-back inside a frame (Paper IV §4.1 keeps the whole pipeline on the GPU): the compaction's
+// count and the list-length scan stay in a small GPU buffer (cluster_dispatch.comp) that holds the
+// indirect dispatch sizes of Bounds and Assign (glDispatchComputeIndirect), and the scan runs over the
+// CPU-known bound min(clusters, samples) with the counts past the active ones cleared. The list buffer
+// is sized from earlier frames' need (x1.5 headroom), learnt through fenced copies the CPU polls
+// without waiting; AssignFill clamps every list to the capacity and raises an overflow flag, so a frame
+// whose need jumped shades with truncated lists and the next frame has grown the buffer. Stats and the
+// read*() calls wait for the frame (outside its timed passes); with rerenderOnOverflow a reader that
+// finds the flag set grows the buffer and renders that frame once more, so what tests read is exact.
+//
+// Options (GpuClusterConfig): 5D clusters (Olsson, Billeter, Assarsson 2012, §5.1's extension of the
+// key by a quantised normal: cube-face cells whose normal cones cull lights wholly behind every surface
+// the cone allows), transparency (a pass flags the clusters of transparent fragments too, so they get
+// lists and are shaded forward over the opaque image), and the page table of Paper IV for large grids.
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -50,6 +66,28 @@ struct GpuClusterConfig {
     // BVH traversal: one 32-wide workgroup per cluster, a lane per child (Paper IV's warp-per-cluster
     // layout), or one thread per cluster.
     bool groupTraversal = true;
+    // 5D clustering (Paper IV §4.1): 0 keeps 3D clusters; N > 0 adds a normal cell of an N x N grid on
+    // each cube face (6 N^2 cells) to the key of the clustered modes (tiled stays 2D). The dense arrays
+    // grow by the same factor: 54x for N = 3.
+    int normalGrid = 0;
+    // List capacity (light-cluster pairs) before any frame has told its need.
+    uint32_t initialListPairs = 1u << 16;
+    // A reader (stats(), read*()) that finds this frame's lists truncated renders the frame again.
+    bool rerenderOnOverflow = true;
+    // Paper IV's page table (§4.1, §5.1): active flags per page of pageClusters clusters, compaction of
+    // the flagged pages, then of the clusters inside them, so the compaction runs over pages, not the
+    // grid. The per-cluster bit words stay dense (no page allocation on demand).
+    bool pageTable = false;
+    uint32_t pageClusters = 256;
+};
+
+// Which meshes of the scene are transparent (the scene model has no opacity yet, so the caller says):
+// they are left out of the G-buffer, flag the clusters their fragments fall in (no depth write), get
+// light lists like opaque samples, and are shaded forward and blended over the opaque image, back to
+// front being the caller's business (one layer in front of opaque geometry is exact).
+struct GpuTransparency {
+    std::vector<uint32_t> meshes;
+    float opacity = 0.5f;
 };
 
 struct GpuFrameParams {
@@ -57,7 +95,8 @@ struct GpuFrameParams {
     glm::vec3 ambient{0.0f};
 };
 
-// View-space box: the layout Bounds writes (two vec4, w unused), 32 bytes per active cluster.
+// View-space box: the layout Bounds writes (two vec4), 32 bytes per active cluster. max.w is unused;
+// in 5D min.w holds the order-preserving bits of the cone support (cone_support.comp), else 0.
 struct GpuBox {
     glm::vec4 min;
     glm::vec4 max;
@@ -74,23 +113,35 @@ struct GpuClusterGrid {
     float tanHalfX = 1.0f, tanHalfY = 1.0f;
     float logSliceRatio = 1.0f;  // ln(depth ratio of one slice)
     bool tiled = false;          // one slice per tile, z bounds from min/max sample depth
+    int normalGrid = 0;          // 5D: cells per cube-face edge (0: 3D)
+    int normalCells = 1;         // 6 normalGrid^2 in 5D, else 1; key = spatial cluster * normalCells + cell
 
     static GpuClusterGrid make(const GpuClusterConfig& config, const Camera& camera, int width, int height, bool tiled);
-    uint32_t clusterCount() const { return uint32_t(tilesX) * uint32_t(tilesY) * uint32_t(slices); }
+    uint32_t clusterCount() const { return uint32_t(tilesX) * uint32_t(tilesY) * uint32_t(slices) * uint32_t(normalCells); }
     // The key the Keys pass computes for pixel (x, y) (integers, y from the bottom) at view depth `depth`.
-    uint32_t clusterOf(int x, int y, float depth) const;
+    uint32_t clusterOf(int x, int y, float depth, glm::vec3 viewNormal = glm::vec3(0, 0, 1)) const;
     float sliceDepth(int slice) const;
+    int sliceOf(uint32_t cluster) const { return int(cluster / uint32_t(normalCells) / uint32_t(tilesX * tilesY)); }
+    // 5D: the cube-face cell of a unit view-space normal, and the cone (axis, half-angle in radians) that
+    // holds every direction of the cell (the farthest direction of a spherical quad is a corner). The
+    // cone a cluster gets is this one narrowed to the sub-cells its samples' normals fall in.
+    uint32_t normalCellOf(glm::vec3 viewNormal) const;
+    glm::vec4 normalCone(uint32_t cell) const;
 };
 
-// What one frame produced, for tests and the benchmark (filled by readStats / readLists).
+// What one frame produced, for tests and the benchmark (read from the GPU by stats(), on demand).
 struct GpuClusterStats {
     uint32_t clusters = 0;        // in the grid
     uint32_t activeClusters = 0;  // after compaction
-    uint64_t pairs = 0;           // light-cluster pairs in the lists
+    uint64_t pairs = 0;           // light-cluster pairs the lists need (held unless listOverflow without rerender)
     uint32_t localLights = 0;
     uint32_t globalLights = 0;
     uint32_t bvhLevels = 0;
     uint32_t bvhNodes = 0;
+    uint64_t traversalTests = 0;   // sphere/box tests of the AssignCount traversal (its work)
+    uint64_t listCapacity = 0;     // pairs the list buffer held this frame
+    bool listOverflow = false;     // this frame's first try needed more than listCapacity
+    uint32_t overflowRerenders = 0;
 };
 
 struct GpuLightingCounts {
@@ -112,7 +163,8 @@ class ClusteredDeferredRenderer {
 public:
     // Needs a current GL 4.5 core context. Uploads the scene's geometry; null and `error` on failure.
     static std::unique_ptr<ClusteredDeferredRenderer> create(const Scene& scene, std::string& error,
-                                                             const GpuClusterConfig& config = {});
+                                                             const GpuClusterConfig& config = {},
+                                                             const GpuTransparency& transparency = {});
     ~ClusteredDeferredRenderer();
 
     void setLights(const std::vector<Light>& lights);
@@ -121,22 +173,24 @@ public:
 
     // Reruns the Shade pass of the last frame counting evaluated/exact light-sample pairs (not timed).
     GpuLightingCounts countLighting();
-    const GpuClusterStats& stats() const { return stats_; }
-    GpuMemory memory() const;
+    // Waits for the last frame and reads its figures (and rerenders it once on a list overflow).
+    const GpuClusterStats& stats();
+    GpuMemory memory();
     gl::PassTimer& timer() { return timer_; }
     const GpuClusterGrid& grid() const { return grid_; }
 
     // Read-backs of the last frame (tests).
-    std::vector<float> readImage() const;                // RGBA, row 0 = bottom, width*height*4
-    std::vector<float> readPositionDepth() const;        // world xyz + view depth (0: no sample), row 0 = bottom
-    std::vector<float> readNormals() const;              // two-sided normal (faces the camera), xyz + 0
-    std::vector<float> readAlbedo() const;
-    std::vector<uint32_t> readPixelClusters() const;     // key per pixel, 0xffffffff where no sample
-    std::vector<uint32_t> readActiveClusters() const;    // cluster ids in increasing order
-    std::vector<GpuBox> readBounds() const;              // per active cluster
+    std::vector<float> readImage();                // RGBA, row 0 = bottom, width*height*4
+    std::vector<float> readPositionDepth();        // world xyz + view depth (0: no sample), row 0 = bottom
+    std::vector<float> readNormals();              // two-sided normal (faces the camera), xyz + 0
+    std::vector<float> readAlbedo();
+    std::vector<uint32_t> readPixelClusters();     // key per pixel, 0xffffffff where no sample
+    std::vector<uint32_t> readActiveClusters();    // cluster ids in increasing order
+    std::vector<GpuBox> readBounds();              // per active cluster
     // Per active cluster the light indices (into the setLights vector) of its list.
-    std::vector<std::vector<uint32_t>> readLists() const;
-    std::vector<glm::vec4> readViewSpheres() const;      // per local light: view-space centre, radius
+    std::vector<std::vector<uint32_t>> readLists();
+    std::vector<glm::vec4> readViewSpheres();      // per local light: view-space centre, radius
+    std::vector<glm::vec4> readCones();            // 5D: per active cluster its normal cone (axis, half-angle)
     const std::vector<uint32_t>& localLightIndices() const { return localIndex_; }
     float minDistanceFor(const Light& light) const;
 
@@ -145,7 +199,17 @@ private:
     bool ensureTargets(int width, int height, std::string& error);
     void buildBvh(const glm::mat4& viewFromWorld);
     void clusterAndAssign();
-    void dispatchAssign(uint32_t activeCount);
+    void dispatchAssign();
+    void setAssignUniforms(bool fill);
+    void setKeyUniforms(const gl::Program& program);
+    void flagTransparent();
+    void coneSupport();
+    void shadeTransparent(const GpuFrameParams& params, const glm::mat4& clipFromWorld);
+    // Learns the list need of finished frames from their fenced copies, without waiting.
+    void absorbFinishedFrames();
+    void growLists(uint64_t pairs);
+    // Waits for the last frame, fills stats_ and, on a list overflow, rerenders it once.
+    void settle();
     void shade(const GpuFrameParams& params, bool counting);
     void forward(const GpuFrameParams& params, const glm::mat4& clipFromWorld);
 
@@ -153,9 +217,16 @@ private:
     std::unique_ptr<GpuPrimitives> prims_;
     gl::Program gbuffer_, forward_;
     gl::Program keys_, bounds_, bvhPrep_, bvhMorton_, bvhGather_, bvhNodes_, assign_, shade_;
+    gl::Program dispatchArgs_, dispatchTotal_, pageArgs_, pageExpand_, coneSupport_;
     gl::VertexArray vao_;
     gl::Buffer vertices_, indices_;
     int indexCount_ = 0;
+    // Transparent geometry (GpuTransparency): its own draw, flagged into the clusters, shaded forward.
+    gl::Program transparentFlag_, transparentShade_;
+    gl::VertexArray transparentVao_;
+    gl::Buffer transparentVertices_, transparentIndices_;
+    int transparentIndexCount_ = 0;
+    float transparentOpacity_ = 0.5f;
     float primaryMinDistance_ = 1e-3f;
     float vplMinDistance_ = 0.05f;
 
@@ -181,7 +252,21 @@ private:
     size_t activeCapacity_ = 0;
     gl::Buffer lists_;
     size_t listCapacity_ = 0;
-    gl::Buffer readback_;     // the active-cluster count and the last list's offset + count
+    gl::Buffer frameInfo_;    // GPU-only: active count, list need, overflow flag, traversal tests, dispatch sizes
+    // Fenced copies of frameInfo_, one per frame in flight; the CPU reads those whose fence has passed.
+    struct InfoCopy {
+        gl::Buffer buffer;
+        GLsync fence = nullptr;
+    };
+    InfoCopy infoCopies_[3];
+    int nextInfoCopy_ = 0;
+    uint64_t knownNeedPairs_ = 0;  // the largest list need learnt since the last frame began
+    bool settled_ = true;
+    bool rerendering_ = false;
+    gl::Buffer normalBits_, cones_;  // 5D: dense normal sub-cell bits, cone per active cluster
+    // Page table: flag per page, compacted page ids, page-local cluster ids.
+    gl::Buffer pageFlags_, pageIds_, activePages_, pageCounts_, pageOffsets_;
+    size_t pageCapacity_ = 0;
     gl::Buffer countBuffer_;  // per-workgroup lighting counts
     size_t countBufferBytes_ = 0;
 

@@ -6,12 +6,21 @@
 //     cluster's box (shared/cluster.h's sphereOverlapsBox), for clustered and tiled grids alike;
 //   - the image (deferred and forward) equals GPU brute force and a CPU shading of the same G-buffer
 //     with shared/light.h;
-//   - lighting-computation counts: exact (CPU, every light) <= clustered < tiled <= brute.
+//   - lighting-computation counts: exact (CPU, every light) <= clustered < tiled <= brute;
+//   - 5D: keys and explicit normal cones hold every sample's normal, lists equal the CPU's overlap minus
+//     its cone cull, images equal brute force, and 5D evaluates fewer pairs than 3D;
+//   - lists sized without a read-back in the frame: an overflow clamps and flags, the next frame (or a
+//     reader's rerender) is exact;
+//   - the page-table flagging yields exactly the dense one's clusters, boxes and lists;
+//   - a transparent quad flags its own clusters, their lists hold every light reaching it, and the
+//     blended image equals brute force and a CPU shading.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <map>
 #include <random>
 #include <set>
 #include <string>
@@ -54,17 +63,36 @@ protected:
 
 struct Readback {
     std::vector<float> positionDepth;
+    std::vector<float> normals;
     std::vector<uint32_t> pixelClusters;
     std::vector<uint32_t> active;
     std::vector<GpuBox> bounds;
     std::vector<std::vector<uint32_t>> lists;
 };
 
+// 5D: the cone cull of light_assign.comp for sphere (c, radius), a cluster box, its normal cone and the
+// smallest dot(axis, sample) of its samples, as a margin (metres): >= 0 culled (the sphere is behind
+// every surface the cone allows at every sample).
+float coneCullMargin(glm::vec3 c, float radius, const ViewBox& box, glm::vec4 cone, float support) {
+    if (cone.w >= 1.5707963f) return -1.0f;
+    const glm::vec3 a(cone);
+    const glm::vec3 centre = 0.5f * (box.min + box.max);
+    const float clusterRadius = 0.5f * glm::length(box.max - box.min);
+    const float along = glm::dot(a, c) - support;
+    const glm::vec3 d = c - centre;
+    const float across = glm::length(d - a * glm::dot(a, d)) + clusterRadius;
+    const float slack = 1e-5f * (std::abs(support) + glm::length(c) + radius + clusterRadius);
+    return -(along * std::cos(cone.w) + across * std::sin(cone.w) + radius) - slack;
+}
+
 void checkAssignment(ClusteredDeferredRenderer& r, const Scene& scene, const std::vector<Light>& lights, bool tiled, bool busy = true) {
     const GpuClusterGrid& g = r.grid();
     ASSERT_EQ(g.tiled, tiled);
-    Readback rb{r.readPositionDepth(), r.readPixelClusters(), r.readActiveClusters(), r.readBounds(), r.readLists()};
+    Readback rb{r.readPositionDepth(), r.readNormals(), r.readPixelClusters(), r.readActiveClusters(), r.readBounds(), r.readLists()};
     const glm::mat4 viewFromWorld = scene.camera.viewFromWorld();
+    const glm::mat3 viewRotation(viewFromWorld);
+    const uint32_t cells = uint32_t(g.normalCells);
+    const std::vector<glm::vec4> cones = cells > 1 ? r.readCones() : std::vector<glm::vec4>();
     const int kWidth = g.width, kHeight = g.height;
 
     // Keys: the CPU formula, except where a depth lies within float error of a slice boundary.
@@ -80,8 +108,22 @@ void checkAssignment(ClusteredDeferredRenderer& r, const Scene& scene, const std
             }
             ++samples;
             used.insert(rb.pixelClusters[p]);
-            const uint32_t want = g.clusterOf(x, y, depth);
-            if (rb.pixelClusters[p] != want) {
+            const glm::vec3 viewNormal = viewRotation * glm::vec3(rb.normals[4 * p], rb.normals[4 * p + 1], rb.normals[4 * p + 2]);
+            const uint32_t want = g.clusterOf(x, y, depth, viewNormal);
+            if (cells > 1) {
+                // 5D: the key's normal cell and the cluster's explicit cone hold the sample's normal,
+                // whichever side of a cell border float error puts a normal there.
+                const glm::vec4 cellCone = g.normalCone(rb.pixelClusters[p] % cells);
+                const glm::vec3 unit = glm::normalize(viewNormal);
+                ASSERT_LE(std::acos(std::clamp(glm::dot(glm::vec3(cellCone), unit), -1.0f, 1.0f)), cellCone.w)
+                    << "pixel " << x << "," << y << ": normal outside its cell's cone";
+                const auto at = std::lower_bound(rb.active.begin(), rb.active.end(), rb.pixelClusters[p]);
+                ASSERT_TRUE(at != rb.active.end() && *at == rb.pixelClusters[p]);
+                const glm::vec4 cone = cones[size_t(at - rb.active.begin())];
+                ASSERT_LE(std::acos(std::clamp(glm::dot(glm::vec3(cone), unit), -1.0f, 1.0f)), cone.w)
+                    << "pixel " << x << "," << y << ": normal outside its cluster's cone";
+            }
+            if (rb.pixelClusters[p] / cells != want / cells) {
                 const float s = std::log(depth / g.nearMeters) / g.logSliceRatio;
                 ASSERT_LT(std::abs(s - std::round(s)), 1e-3f) << "pixel " << x << "," << y << " depth " << depth << ": gpu key "
                                                               << rb.pixelClusters[p] << ", cpu " << want;
@@ -93,12 +135,19 @@ void checkAssignment(ClusteredDeferredRenderer& r, const Scene& scene, const std
     ASSERT_EQ(rb.active, std::vector<uint32_t>(used.begin(), used.end()));
     ASSERT_EQ(rb.bounds.size(), rb.active.size());
     ASSERT_EQ(rb.lists.size(), rb.active.size());
+    if (cells > 1) {
+        ASSERT_EQ(cones.size(), rb.active.size());
+        // Explicit cones: no wider than their cell's cone (they narrow it to the normals present).
+        for (size_t i = 0; i < rb.active.size(); ++i)
+            ASSERT_LE(cones[i].w, g.normalCone(rb.active[i] % cells).w + 1e-5f) << "cluster " << rb.active[i];
+    }
     if (!tiled) {
         ASSERT_GT(g.slices, 5);
     }
 
     // Bounds hold their samples and lie inside their implicit cluster (tile frustum x slice).
     std::vector<size_t> activeOf(g.clusterCount(), SIZE_MAX);
+    std::vector<float> support(rb.active.size(), 3.4e38f);  // 5D: min dot(cone axis, sample) per cluster
     for (size_t i = 0; i < rb.active.size(); ++i) activeOf[rb.active[i]] = i;
     for (int y = 0; y < kHeight; ++y) {
         for (int x = 0; x < kWidth; ++x) {
@@ -106,7 +155,9 @@ void checkAssignment(ClusteredDeferredRenderer& r, const Scene& scene, const std
             if (rb.positionDepth[4 * p + 3] <= 0.0f) continue;
             const glm::vec3 world(rb.positionDepth[4 * p], rb.positionDepth[4 * p + 1], rb.positionDepth[4 * p + 2]);
             const glm::vec3 v = glm::vec3(viewFromWorld * glm::vec4(world, 1.0f));
-            const GpuBox& b = rb.bounds[activeOf[rb.pixelClusters[p]]];
+            const size_t ai = activeOf[rb.pixelClusters[p]];
+            if (cells > 1) support[ai] = std::min(support[ai], glm::dot(glm::vec3(cones[ai]), v));
+            const GpuBox& b = rb.bounds[ai];
             const float tol = 1e-4f * -v.z;
             for (int k = 0; k < 3; ++k) {
                 ASSERT_GE(v[k], b.min[k] - tol) << "sample " << x << "," << y << " axis " << k << " below its cluster box";
@@ -116,7 +167,7 @@ void checkAssignment(ClusteredDeferredRenderer& r, const Scene& scene, const std
     }
     for (size_t i = 0; i < rb.active.size(); ++i) {
         const uint32_t c = rb.active[i];
-        const int slice = int(c / uint32_t(g.tilesX * g.tilesY));
+        const int slice = g.sliceOf(c);
         const float d0 = tiled ? g.nearMeters : g.sliceDepth(slice), d1 = tiled ? g.farMeters : g.sliceDepth(slice + 1);
         EXPECT_GE(-rb.bounds[i].max.z, d0 * (1.0f - 1e-4f)) << "cluster " << c;
         EXPECT_LE(-rb.bounds[i].min.z, d1 * (1.0f + 1e-4f)) << "cluster " << c;
@@ -137,6 +188,7 @@ void checkAssignment(ClusteredDeferredRenderer& r, const Scene& scene, const std
     // (within float error of touching) may go either way.
     uint64_t pairs = 0;
     size_t maxList = 0;
+    size_t coneCulled = 0;
     for (size_t i = 0; i < rb.active.size(); ++i) {
         const ViewBox box{glm::vec3(rb.bounds[i].min), glm::vec3(rb.bounds[i].max)};
         std::vector<uint32_t> got = rb.lists[i];
@@ -149,7 +201,14 @@ void checkAssignment(ClusteredDeferredRenderer& r, const Scene& scene, const std
             const float radius = spheres[j].w;
             const glm::vec3 d = c - glm::clamp(c, box.min, box.max);
             if (std::abs(glm::dot(d, d) - radius * radius) <= 1e-4f * radius * radius) borderline.push_back(local[j]);
-            if (sphereOverlapsBox(c, radius, box)) want.push_back(local[j]);
+            bool culled = false;
+            if (cells > 1) {
+                const float margin = coneCullMargin(c, radius, box, cones[i], support[i]);
+                if (std::abs(margin) <= 1e-4f * (radius + glm::length(box.max - box.min) + glm::length(c))) borderline.push_back(local[j]);
+                culled = margin >= 0.0f;
+            }
+            if (sphereOverlapsBox(c, radius, box) && culled) ++coneCulled;
+            if (sphereOverlapsBox(c, radius, box) && !culled) want.push_back(local[j]);
         }
         std::sort(want.begin(), want.end());
         std::vector<uint32_t> diff;
@@ -161,6 +220,7 @@ void checkAssignment(ClusteredDeferredRenderer& r, const Scene& scene, const std
         maxList = std::max(maxList, got.size());
     }
     EXPECT_EQ(pairs, r.stats().pairs);
+    if (cells > 1) std::printf("5D: %zu light-cluster pairs culled by normal cones, %llu kept\n", coneCulled, (unsigned long long)pairs);
     // The scene must exercise the lists: many pairs, clusters with several lights.
     if (busy) {
         EXPECT_GT(pairs, rb.active.size());
@@ -408,6 +468,298 @@ TEST_F(ClusteredDeferred, EdgeCases) {
     renderer_->render(params_, GpuShadingMode::Clustered, kWidth / 2, kHeight / 2);
     renderer_->render(params_, GpuShadingMode::Clustered, kWidth, kHeight);
     expectImagesAgree(renderer_->readImage(), cpuShade(*renderer_, lights, params_.ambient), 2e-4f, "after a resize", 0.05);
+}
+
+std::unique_ptr<ClusteredDeferredRenderer> makeRenderer(const Scene& scene, GpuClusterConfig config, const GpuTransparency& transparency = {}) {
+    std::string error;
+    auto r = ClusteredDeferredRenderer::create(scene, error, config, transparency);
+    EXPECT_TRUE(r) << error;
+    return r;
+}
+
+GpuClusterConfig testConfig() {
+    GpuClusterConfig config;
+    config.tilePx = 16;
+    return config;
+}
+
+// 5D (Olsson et al. 2012): keys hold a normal cell whose cone contains the sample's normal, each list
+// is the CPU's sphere-box overlap minus the lights its cone test culls, and the images (deferred and
+// forward, both traversal layouts) equal brute force: the cull removes only lights that cannot shine.
+TEST_F(ClusteredDeferred, FiveDListsEqualCpuReferenceAndImagesEqualBruteForce) {
+    GpuClusterConfig config = testConfig();
+    config.normalGrid = 3;
+    auto five = makeRenderer(scene_, config);
+    ASSERT_TRUE(five);
+    const std::vector<Light> lights = randomLights(scene_, 2000, 21);
+    five->setLights(lights);
+    five->render(params_, GpuShadingMode::Clustered, kWidth, kHeight);
+    ASSERT_EQ(five->grid().normalCells, 54);
+    checkAssignment(*five, scene_, lights, false);
+    const std::vector<float> clustered = five->readImage();
+    five->render(params_, GpuShadingMode::Brute, kWidth, kHeight);
+    const std::vector<float> brute = five->readImage();
+    expectImagesAgree(clustered, brute, 1e-5f, "5D clustered vs brute force");
+    five->render(params_, GpuShadingMode::ClusteredForward, kWidth, kHeight);
+    expectImagesAgree(five->readImage(), brute, 1e-5f, "5D clustered forward vs brute force");
+    // Tiled ignores the normal grid (2D tiles).
+    five->render(params_, GpuShadingMode::Tiled, kWidth, kHeight);
+    EXPECT_EQ(five->grid().normalCells, 1);
+    checkAssignment(*five, scene_, lights, true);
+
+    config.groupTraversal = false;
+    auto thread = makeRenderer(scene_, config);
+    ASSERT_TRUE(thread);
+    thread->setLights(lights);
+    thread->render(params_, GpuShadingMode::Clustered, kWidth, kHeight);
+    five->render(params_, GpuShadingMode::Clustered, kWidth, kHeight);
+    ASSERT_EQ(thread->readActiveClusters(), five->readActiveClusters());
+    ASSERT_EQ(thread->readLists(), five->readLists());
+}
+
+// 5D boxes are parts of 3D boxes and the cone only removes lights, so 5D evaluates no more lights than
+// 3D; every light that reaches a sample from in front of its surface is still in the sample's list.
+TEST_F(ClusteredDeferred, FiveDEvaluatesNoMoreThan3DAndKeepsEveryFacingLight) {
+    GpuClusterConfig config = testConfig();
+    config.normalGrid = 3;
+    auto five = makeRenderer(scene_, config);
+    ASSERT_TRUE(five);
+    const std::vector<Light> lights = randomLights(scene_, 2000, 22);
+    five->setLights(lights);
+    renderer_->setLights(lights);
+    renderer_->render(params_, GpuShadingMode::Clustered, kWidth, kHeight);
+    const GpuLightingCounts three = renderer_->countLighting();
+    five->render(params_, GpuShadingMode::Clustered, kWidth, kHeight);
+    const GpuLightingCounts fiveCounts = five->countLighting();
+    const std::vector<float> pd = five->readPositionDepth(), nrm = five->readNormals();
+    uint64_t facing = 0;
+    for (size_t p = 0; p < pd.size() / 4; ++p) {
+        if (pd[4 * p + 3] <= 0.0f) continue;
+        const glm::vec3 pos(pd[4 * p], pd[4 * p + 1], pd[4 * p + 2]), n(nrm[4 * p], nrm[4 * p + 1], nrm[4 * p + 2]);
+        for (const Light& l : lights)
+            if (lightReaches(l, pos) && (l.type == LightType::Directional || glm::dot(n, l.position - pos) > 0.0f)) ++facing;
+    }
+    EXPECT_EQ(fiveCounts.samples, three.samples);
+    EXPECT_LT(fiveCounts.evaluated, three.evaluated);
+    EXPECT_GE(fiveCounts.exact, facing);
+    EXPECT_LE(fiveCounts.exact, three.exact);
+    std::printf("lighting computations: 3D %llu (%u active), 5D %llu (%u active), exact %llu, exact and facing %llu\n",
+                (unsigned long long)three.evaluated, renderer_->stats().activeClusters, (unsigned long long)fiveCounts.evaluated,
+                five->stats().activeClusters, (unsigned long long)three.exact, (unsigned long long)facing);
+}
+
+// A frame whose lists outgrow the buffer: AssignFill clamps each list, flags the overflow, and the list
+// kept is a prefix of the full one; the next frame learns the need from the fenced copy (no read-back in
+// the frame) and is exact.
+TEST_F(ClusteredDeferred, ListOverflowIsFlaggedAndTheNextFrameGrows) {
+    GpuClusterConfig config = testConfig();
+    config.initialListPairs = 64;
+    config.rerenderOnOverflow = false;
+    auto small = makeRenderer(scene_, config);
+    ASSERT_TRUE(small);
+    const std::vector<Light> lights = randomLights(scene_, 1500, 23);
+    small->setLights(lights);
+    renderer_->setLights(lights);
+    renderer_->render(params_, GpuShadingMode::Clustered, kWidth, kHeight);
+    const std::vector<std::vector<uint32_t>> full = renderer_->readLists();
+    small->render(params_, GpuShadingMode::Clustered, kWidth, kHeight);
+    glFinish();  // the fence of this frame has passed by the next one, as a frame later it would anyway
+    const GpuClusterStats first = small->stats();
+    EXPECT_TRUE(first.listOverflow);
+    EXPECT_EQ(first.listCapacity, 64u);
+    EXPECT_GT(first.pairs, 64u);
+    EXPECT_EQ(first.pairs, renderer_->stats().pairs);
+    const std::vector<std::vector<uint32_t>> clamped = small->readLists();
+    ASSERT_EQ(clamped.size(), full.size());
+    size_t kept = 0;
+    for (size_t i = 0; i < full.size(); ++i) {
+        ASSERT_LE(clamped[i].size(), full[i].size());
+        ASSERT_TRUE(std::equal(clamped[i].begin(), clamped[i].end(), full[i].begin())) << "cluster " << i;
+        kept += clamped[i].size();
+    }
+    EXPECT_EQ(kept, 64u);
+
+    small->render(params_, GpuShadingMode::Clustered, kWidth, kHeight);
+    EXPECT_FALSE(small->stats().listOverflow);
+    EXPECT_GE(small->stats().listCapacity, first.pairs);
+    EXPECT_EQ(small->readLists(), full);
+    checkAssignment(*small, scene_, lights, false);
+}
+
+// With rerenderOnOverflow (the default) a reader never sees a truncated frame.
+TEST_F(ClusteredDeferred, ListOverflowRerendersOnceWhenRead) {
+    GpuClusterConfig config = testConfig();
+    config.initialListPairs = 16;
+    auto small = makeRenderer(scene_, config);
+    ASSERT_TRUE(small);
+    const std::vector<Light> lights = randomLights(scene_, 1500, 24);
+    small->setLights(lights);
+    small->render(params_, GpuShadingMode::Clustered, kWidth, kHeight);
+    EXPECT_TRUE(small->stats().listOverflow);
+    EXPECT_EQ(small->stats().overflowRerenders, 1u);
+    checkAssignment(*small, scene_, lights, false);
+    renderer_->setLights(lights);
+    renderer_->render(params_, GpuShadingMode::Brute, kWidth, kHeight);
+    expectImagesAgree(small->readImage(), renderer_->readImage(), 1e-5f, "rerendered frame vs brute force");
+    // Steady state: frames that do not outgrow the learnt capacity never overflow.
+    for (int f = 0; f < 3; ++f) small->render(params_, GpuShadingMode::Clustered, kWidth, kHeight);
+    EXPECT_FALSE(small->stats().listOverflow);
+    EXPECT_EQ(small->stats().overflowRerenders, 0u);
+}
+
+// Paper IV's page table yields exactly the dense compaction's active clusters, boxes and lists, for
+// page sizes below, at and above the 64 threads of a page workgroup, one that divides no grid, and in
+// 3D, 5D and tiled grids.
+TEST_F(ClusteredDeferred, PageTableEqualsDenseFlagging) {
+    const std::vector<Light> lights = randomLights(scene_, 1000, 25);
+    for (int normalGrid : {0, 2}) {
+        GpuClusterConfig dense = testConfig();
+        dense.normalGrid = normalGrid;
+        auto reference = makeRenderer(scene_, dense);
+        ASSERT_TRUE(reference);
+        reference->setLights(lights);
+        for (uint32_t page : {1u, 37u, 64u, 256u, 1000u}) {
+            GpuClusterConfig paged = dense;
+            paged.pageTable = true;
+            paged.pageClusters = page;
+            auto r = makeRenderer(scene_, paged);
+            ASSERT_TRUE(r);
+            r->setLights(lights);
+            for (GpuShadingMode mode : {GpuShadingMode::Clustered, GpuShadingMode::Tiled}) {
+                SCOPED_TRACE(testing::Message() << "normal grid " << normalGrid << ", page " << page << ", " << toString(mode));
+                reference->render(params_, mode, kWidth, kHeight);
+                r->render(params_, mode, kWidth, kHeight);
+                ASSERT_EQ(r->stats().activeClusters, reference->stats().activeClusters);
+                ASSERT_EQ(r->readActiveClusters(), reference->readActiveClusters());
+                const std::vector<GpuBox> a = r->readBounds(), b = reference->readBounds();
+                ASSERT_EQ(0, std::memcmp(a.data(), b.data(), a.size() * sizeof(GpuBox)));
+                ASSERT_EQ(r->readLists(), reference->readLists());
+                if (page == 37u) checkAssignment(*r, scene_, lights, mode == GpuShadingMode::Tiled);
+            }
+        }
+    }
+    // A fine grid (4-px tiles: ~40k clusters at 64x48) where most pages are empty.
+    GpuClusterConfig fine = testConfig();
+    fine.tilePx = 4;
+    auto reference = makeRenderer(scene_, fine);
+    fine.pageTable = true;
+    auto r = makeRenderer(scene_, fine);
+    ASSERT_TRUE(reference && r);
+    reference->setLights(lights);
+    r->setLights(lights);
+    reference->render(params_, GpuShadingMode::Clustered, kWidth / 2, kHeight / 2);
+    r->render(params_, GpuShadingMode::Clustered, kWidth / 2, kHeight / 2);
+    ASSERT_EQ(r->readActiveClusters(), reference->readActiveClusters());
+    ASSERT_EQ(r->readLists(), reference->readLists());
+}
+
+// Transparency: a quad in front of the opaque scene, left out of the G-buffer. Its fragments flag their
+// clusters, so those are active and their lists hold every light that reaches the quad there; the
+// blended image equals brute force (GPU) and a CPU shading of the quad over the opaque image.
+TEST_F(ClusteredDeferred, TransparentQuadGetsListsAndAgreesWithBruteForce) {
+    Scene scene = testScene();
+    scene.materials.push_back({"glass", glm::vec3(0.9f, 0.85f, 0.8f), glm::vec3(0.0f)});
+    const glm::vec3 corner(-1.53f, 0.81f, 1.5f), u(3.07f, 0.0f, 0.0f), v(0.0f, 1.83f, 0.0f);  // faces +z, the camera
+    test::addQuad(scene, corner, u, v, uint32_t(scene.materials.size() - 1));
+    GpuTransparency transparency;
+    transparency.meshes = {uint32_t(scene.meshes.size() - 1)};
+    transparency.opacity = 0.4f;
+    std::vector<Light> lights = randomLights(scene, 2000, 26);
+    for (int normalGrid : {0, 3}) {
+        SCOPED_TRACE(normalGrid);
+        GpuClusterConfig config = testConfig();
+        config.normalGrid = normalGrid;
+        auto r = makeRenderer(scene, config, transparency);
+        ASSERT_TRUE(r);
+        r->setLights(lights);
+        r->render(params_, GpuShadingMode::Brute, kWidth, kHeight);
+        const std::vector<float> brute = r->readImage();
+        const std::vector<float> opaque = cpuShade(*r, lights, params_.ambient);
+        r->render(params_, GpuShadingMode::Clustered, kWidth, kHeight);
+        r->timer().flush();
+        std::vector<std::string> passes;
+        for (const auto& t : r->timer().latest()) passes.push_back(t.name);
+        EXPECT_EQ(passes, (std::vector<std::string>{"GBuffer", "LightBvh", "Keys", "Compact", "Bounds", "AssignCount", "AssignFill", "Shade",
+                                                    "Transparent"}));
+        const std::vector<float> clustered = r->readImage();
+        const std::vector<uint32_t> active = r->readActiveClusters();
+        const std::vector<std::vector<uint32_t>> lists = r->readLists();
+        const GpuClusterGrid& g = r->grid();
+        const glm::mat4 viewFromWorld = scene.camera.viewFromWorld();
+        const glm::mat4 worldFromView = glm::inverse(viewFromWorld);
+        const glm::vec3 n = glm::normalize(glm::cross(u, v));
+        const glm::vec3 viewNormal = glm::mat3(viewFromWorld) * n;
+        const std::vector<float> opaqueDepth = r->readPositionDepth();
+        const std::vector<uint32_t> pixelClusters = r->readPixelClusters();
+        const std::set<uint32_t> opaqueClusters(pixelClusters.begin(), pixelClusters.end());
+
+        // CPU: the quad point at each pixel centre, the cluster it falls in and the blended colour.
+        std::vector<float> want = opaque;
+        std::map<uint32_t, std::set<uint32_t>> reaching;  // cluster -> lights reaching its quad samples
+        size_t covered = 0;
+        for (int y = 0; y < kHeight; ++y) {
+            for (int x = 0; x < kWidth; ++x) {
+                const glm::vec2 ndc((float(x) + 0.5f) / kWidth * 2.0f - 1.0f, (float(y) + 0.5f) / kHeight * 2.0f - 1.0f);
+                const glm::vec3 dir = glm::normalize(glm::mat3(worldFromView) * glm::vec3(ndc.x * g.tanHalfX, ndc.y * g.tanHalfY, -1.0f));
+                const float t = glm::dot(corner - scene.camera.position, n) / glm::dot(dir, n);
+                const glm::vec3 hit = scene.camera.position + t * dir;
+                const float a = glm::dot(hit - corner, u) / glm::dot(u, u), b = glm::dot(hit - corner, v) / glm::dot(v, v);
+                const size_t p = size_t(y) * kWidth + size_t(x);
+                const bool inside = a > 0.0f && a < 1.0f && b > 0.0f && b < 1.0f;
+                const bool edge = a > -0.01f && a < 1.01f && b > -0.01f && b < 1.01f && (a < 0.01f || a > 0.99f || b < 0.01f || b > 0.99f);
+                if (edge) {
+                    for (int k = 0; k < 4; ++k) want[4 * p + k] = std::nanf("");  // either side of the raster's edge rule
+                    continue;
+                }
+                if (!inside) continue;
+                ++covered;
+                const float depth = -(viewFromWorld * glm::vec4(hit, 1.0f)).z;
+                ASSERT_TRUE(opaque[4 * p + 3] == 0.0f || depth < opaqueDepth[4 * p + 3]) << "the quad must be in front";
+                glm::vec3 e(0.0f);
+                for (const Light& l : lights) e += irradianceAt(l, hit, n, r->minDistanceFor(l));
+                const glm::vec3 c = scene.materials.back().albedo * (e / 3.14159265358979f + params_.ambient);
+                for (int k = 0; k < 3; ++k) want[4 * p + size_t(k)] = 0.4f * c[k] + 0.6f * want[4 * p + size_t(k)];
+                want[4 * p + 3] = 0.4f + 0.6f * want[4 * p + 3];
+                const float s = std::log(depth / g.nearMeters) / g.logSliceRatio;
+                if (std::abs(s - std::round(s)) < 1e-3f) continue;
+                const uint32_t cluster = g.clusterOf(x, y, depth, viewNormal);
+                // 5D may cull lights behind the quad's surface (they give it no light): check the facing ones.
+                std::set<uint32_t>& into = reaching[cluster];
+                for (size_t j = 0; j < lights.size(); ++j)
+                    if (lightReaches(lights[j], hit) && (normalGrid == 0 || glm::dot(n, lights[j].position - hit) > 0.0f))
+                        into.insert(uint32_t(j));
+            }
+        }
+        ASSERT_GT(covered, size_t(kWidth * kHeight / 8));
+        // The quad's clusters are not the opaque samples' ones (it is slices nearer): only its own
+        // flagging can have made them active.
+        size_t ownClusters = 0;
+        for (const auto& entry : reaching) ownClusters += opaqueClusters.count(entry.first) ? 0 : 1;
+        EXPECT_GT(ownClusters, reaching.size() / 2);
+        for (const auto& [cluster, reach] : reaching) {
+            const auto it = std::lower_bound(active.begin(), active.end(), cluster);
+            ASSERT_TRUE(it != active.end() && *it == cluster) << "transparent cluster " << cluster << " not active; " << active.size() << " active";
+            const std::vector<uint32_t>& list = lists[size_t(it - active.begin())];
+            const std::set<uint32_t> listed(list.begin(), list.end());
+            for (uint32_t light : reach) ASSERT_TRUE(listed.count(light)) << "cluster " << cluster << " misses light " << light;
+        }
+        auto agree = [&](const std::vector<float>& got, const std::vector<float>& ref, float rel, const char* what) {
+            float peak = 0.0f;
+            for (float x : ref)
+                if (std::isfinite(x)) peak = std::max(peak, x);
+            for (size_t i = 0; i < got.size(); ++i) {
+                ASSERT_TRUE(std::isfinite(got[i])) << what;
+                if (!std::isfinite(ref[i])) continue;
+                ASSERT_NEAR(got[i], ref[i], rel * std::abs(ref[i]) + 1e-5f * peak) << what << ": pixel " << i / 4 << " channel " << i % 4;
+            }
+        };
+        agree(clustered, brute, 1e-5f, "transparent: clustered vs brute force");
+        agree(brute, want, 2e-3f, "transparent: brute force vs CPU");
+        r->render(params_, GpuShadingMode::ClusteredForward, kWidth, kHeight);
+        agree(r->readImage(), brute, 1e-5f, "transparent: clustered forward vs brute force");
+        r->render(params_, GpuShadingMode::Tiled, kWidth, kHeight);
+        agree(r->readImage(), brute, 1e-5f, "transparent: tiled vs brute force");
+    }
 }
 
 }  // namespace
