@@ -53,6 +53,28 @@ double henyeyGreenstein(double cosTheta, double g) {
     return (1.0 - g * g) / (4.0 * std::numbers::pi * denom * std::sqrt(denom));
 }
 
+double sampleHenyeyGreensteinCos(double g, double u) {
+    if (std::abs(g) < 1e-3) return 1.0 - 2.0 * u;
+    // Inverse of the CDF 2 pi Int_{-1}^{cos} p(c) dc = (1 - g^2) / (2 g) (1 / sqrt(1 + g^2 - 2 g cos) - 1 / (1 + g)).
+    const double s = (1.0 - g * g) / (1.0 - g + 2.0 * g * u);
+    return std::clamp((1.0 + g * g - s * s) / (2.0 * g), -1.0, 1.0);
+}
+
+glm::dvec3 sampleHenyeyGreenstein(const glm::dvec3& forward, double g, double u1, double u2) {
+    const double cosTheta = sampleHenyeyGreensteinCos(g, u1);
+    const double sinTheta = std::sqrt(std::max(0.0, 1.0 - cosTheta * cosTheta));
+    const double phi = 2.0 * std::numbers::pi * u2;
+    // Any orthonormal frame around `forward` will do: the density is symmetric about it.
+    const glm::dvec3 helper = std::abs(forward.x) < 0.9 ? glm::dvec3(1, 0, 0) : glm::dvec3(0, 1, 0);
+    const glm::dvec3 a = glm::normalize(glm::cross(forward, helper));
+    const glm::dvec3 b = glm::cross(forward, a);
+    return sinTheta * std::cos(phi) * a + sinTheta * std::sin(phi) * b + cosTheta * forward;
+}
+
+double sampleHenyeyGreensteinPdf(double cosTheta, double g) {
+    return std::abs(g) < 1e-3 ? 1.0 / (4.0 * std::numbers::pi) : henyeyGreenstein(cosTheta, g);
+}
+
 AirlightRay airlightRay(const glm::dvec3& origin, const glm::dvec3& direction, const glm::dvec3& lightPosition,
                         double rangeMeters) {
     AirlightRay r;
@@ -79,6 +101,34 @@ glm::dvec3 airlightPoint(const Medium& medium, const glm::dvec3& intensity, cons
         if (medium.scattering[c] == 0.0f || intensity[c] == 0.0) continue;
         out[c] = intensity[c] * double(medium.scattering[c]) / (4.0 * std::numbers::pi) *
                  airlightIntegral<double>(beta[c], ray.tc, ray.h, a, b);
+    }
+    return out;
+}
+
+glm::dvec3 airlightPointWithPhase(const Medium& medium, const glm::dvec3& intensity, const AirlightRay& ray, double t0,
+                                  double t1) {
+    if (medium.isotropic()) return airlightPoint(medium, intensity, ray, t0, t1);
+    const double a = std::max({t0, ray.tEnter, 0.0});
+    const double b = std::min(t1, ray.tExit);
+    if (!(b > a)) return glm::dvec3(0.0);
+    const double g = medium.phaseG;
+    const double gammaA = std::atan((a - ray.tc) / ray.h);
+    const double gammaB = std::isinf(b) ? 0.5 * std::numbers::pi : std::atan((b - ray.tc) / ray.h);
+    const int pieces = std::max(1, int(std::ceil((gammaB - gammaA) / (kPhaseStepRadians * (1.0 - std::abs(g))))));
+    const glm::vec3 beta = medium.extinction();
+    glm::dvec3 out(0.0);
+    double lo = a;
+    for (int k = 0; k < pieces; ++k) {
+        // The last piece ends at b exactly (also when b = +inf, where tan(pi/2) is finite but huge).
+        const double hi = k + 1 == pieces ? b : std::clamp(ray.tc + ray.h * std::tan(gammaA + (gammaB - gammaA) * (k + 1) / pieces), lo, b);
+        if (!(hi > lo)) continue;
+        const double gammaMid = gammaA + (gammaB - gammaA) * (k + 0.5) / pieces;
+        const double phase = henyeyGreenstein(-std::sin(gammaMid), g);
+        for (int c = 0; c < 3; ++c) {
+            if (medium.scattering[c] == 0.0f || intensity[c] == 0.0) continue;
+            out[c] += intensity[c] * double(medium.scattering[c]) * phase * airlightIntegral<double>(beta[c], ray.tc, ray.h, lo, hi);
+        }
+        lo = hi;
     }
     return out;
 }
@@ -138,6 +188,15 @@ glm::dvec3 airlightSpotUnshadowed(const Medium& medium, const Light& light, cons
     glm::dvec3 sum(0.0);
     for (const auto& [a, b] : spotIntervals(light, origin, direction, t0, t1))
         sum += airlightPoint(medium, glm::dvec3(light.intensity), ray, a, b);
+    return sum;
+}
+
+glm::dvec3 airlightSpotUnshadowedWithPhase(const Medium& medium, const Light& light, const glm::dvec3& origin,
+                                           const glm::dvec3& direction, double t0, double t1) {
+    const AirlightRay ray = airlightRay(origin, direction, light.position, light.rangeMeters);
+    glm::dvec3 sum(0.0);
+    for (const auto& [a, b] : spotIntervals(light, origin, direction, t0, t1))
+        sum += airlightPointWithPhase(medium, glm::dvec3(light.intensity), ray, a, b);
     return sum;
 }
 

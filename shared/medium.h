@@ -28,10 +28,20 @@
 //   sphere (the window has no closed form with attenuation); airlightWindowBias() reports the error.
 // - the spot cone's smooth edge: the volumetric passes use a hard cone at cosOuter (Paper II's light
 //   volume is the shadow-map frustum); the analytic reference here does the same.
-// - anisotropy: the closed form is for isotropic scattering (Sun et al.; Paper II); a medium with
-//   phase g != 0 is rendered isotropic and says so once.
+// - anisotropy: the closed form is for isotropic scattering (Sun et al.; Paper II), so airlightPoint and
+//   airlightSpotUnshadowed ignore Medium::phaseG and Paper II's light volumes are isotropic by
+//   construction; a medium with g != 0 says so once. The references and the ray-marching baseline
+//   evaluate the Henyey-Greenstein phase (airlightPointWithPhase below), so the light volume's error
+//   for g != 0 is measured against them (lightwire-media-eval --phase-g).
 // - the 1/d^2 singularity of a ray through the light: h is clamped to kAirlightMinDistanceMeters,
 //   as if the light sat that far off the ray; the reference integrals use the same clamp.
+//
+// Phase-angle convention, the one every pass and reference uses: theta is the angle between the
+// light's travel direction at the scattering point x, (x - light) / |x - light|, and the direction the
+// scattered light leaves towards its receiver, which for a view ray x = o + t w is -w. So
+//   cosTheta = dot(x - light, -w) / |x - light|,
+// and g > 0 (forward scattering) is brightest looking into the light. For a path tracer extending a
+// path from x along w' (light arrives travelling along -w'), cosTheta = dot(w', w).
 #include <cmath>
 #include <complex>
 #include <limits>
@@ -57,9 +67,21 @@ struct Medium {
 // Empty when valid; else what is wrong ("scattering[1] is -0.5; coefficients must be >= 0 and finite").
 std::string validateMedium(const Medium& medium);
 
-// Henyey-Greenstein phase function [1/sr]; cosTheta between the light's travel direction and the
-// scattered direction. g = 0 gives 1/(4 pi).
+// Henyey-Greenstein phase function [1/sr], cosTheta as in the convention above; normalised over the
+// sphere for every |g| < 1. g = 0 gives 1/(4 pi).
 double henyeyGreenstein(double cosTheta, double g);
+
+// cosTheta drawn with density 2 pi henyeyGreenstein(cosTheta, g) on [-1, 1] from u in [0, 1) by the
+// inverse of its CDF (monotone in u; u = 0 gives -1). Below |g| = 1e-3 the inverse loses digits to
+// cancellation and HG is within 0.3 % of isotropic there, so it draws 1 - 2u (uniform) instead.
+double sampleHenyeyGreensteinCos(double g, double u);
+
+// A unit direction around `forward` (unit) whose cosine to it is sampleHenyeyGreensteinCos(g, u1) and
+// whose azimuth is 2 pi u2: density henyeyGreenstein(dot(result, forward), g) per steradian (the
+// uniform fallback below |g| = 1e-3 has density 1/(4 pi) instead: sampleHenyeyGreensteinPdf).
+glm::dvec3 sampleHenyeyGreenstein(const glm::dvec3& forward, double g, double u1, double u2);
+// The density [1/sr] with which sampleHenyeyGreenstein draws a direction at cosTheta to `forward`.
+double sampleHenyeyGreensteinPdf(double cosTheta, double g);
 
 // The closest approach of a light at distance-parameter form: the ray parameter tc and distance h.
 // Rays through the light (h below this) are treated as passing this far from it (see above).
@@ -164,8 +186,9 @@ AirlightRay airlightRay(const glm::dvec3& origin, const glm::dvec3& direction, c
                         double rangeMeters);
 
 // Unshadowed single-scattered radiance [W/(m^2 sr)] reaching `origin` from the ray segment [t0, t1]
-// (t1 may be +inf) lit by a point light of `intensity` [W/sr], isotropic phase, no range window, cut at
-// the range sphere. For a spot light this ignores the cone (the light volume supplies it).
+// (t1 may be +inf) lit by a point light of `intensity` [W/sr], isotropic phase (whatever phaseG says:
+// Paper II's closed form), no range window, cut at the range sphere. For a spot light this ignores the
+// cone (the light volume supplies it).
 glm::dvec3 airlightPoint(const Medium& medium, const glm::dvec3& intensity, const AirlightRay& ray, double t0,
                          double t1);
 
@@ -174,6 +197,22 @@ glm::dvec3 airlightPoint(const Medium& medium, const glm::dvec3& intensity, cons
 // the light-volume pass must reproduce when nothing occludes the light.
 glm::dvec3 airlightSpotUnshadowed(const Medium& medium, const Light& light, const glm::dvec3& origin,
                                   const glm::dvec3& direction, double t0, double t1);
+
+// airlightPoint with the medium's Henyey-Greenstein phase; bit for bit airlightPoint when isotropic().
+// Along the ray, with t - tc = h tan(gamma), the phase angle obeys cosTheta = -sin(gamma) (the
+// convention above; h clamped as everywhere) and dt / d^2 = d gamma / h, so in gamma the integrand is
+// exp(-beta (t + d)) p(-sin gamma) / h. The segment is cut into pieces of at most
+// kPhaseStepRadians (1 - |g|) in gamma, each the closed-form integral times p at its gamma midpoint.
+// Relative midpoint error p'' / p dgamma^2 / 24 <= 3 |g| / (1 - |g|)^2 dgamma^2 / 24 (at the lobe's
+// peak), so at most 5e-5 |g| for every |g| < 1.
+glm::dvec3 airlightPointWithPhase(const Medium& medium, const glm::dvec3& intensity, const AirlightRay& ray, double t0,
+                                  double t1);
+inline constexpr double kPhaseStepRadians = 0.02;
+
+// airlightSpotUnshadowed with the medium's phase (airlightPointWithPhase): what the ray-marching
+// baseline must reproduce when nothing occludes the light, for any g.
+glm::dvec3 airlightSpotUnshadowedWithPhase(const Medium& medium, const Light& light, const glm::dvec3& origin,
+                                           const glm::dvec3& direction, double t0, double t1);
 
 // Ray intervals inside a spot light's cone (cos angle >= cosOuter, forward nappe) and range sphere,
 // clipped to [t0, t1]; at most two.

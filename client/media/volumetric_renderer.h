@@ -7,7 +7,12 @@
 //   ShadowMap      per light: opaque geometry from the light -> R32F radial distance
 //   LightVolume    per light: Paper II's polygonal volume of lit space (shadow-map grid + fan to the
 //                  apex), no depth test, no culling, additive blending of signed closed-form airlight
-//   RayMarch       (baseline, instead of LightVolume) per light: N shadow-map samples per view ray
+//   RayMarch       (baseline, instead of LightVolume) per light: N shadow-map samples per view ray,
+//                  each weighted by the medium's Henyey-Greenstein phase
+//
+// Anisotropy: the light volume's closed form is isotropic (Paper II), so for a medium with g != 0 it
+// is approximate and create() says so once; the ray march is not. lightwire-media-eval --phase-g
+// measures both against the Henyey-Greenstein reference.
 //
 // The scene decides (DESIGN.md): without a medium create() returns null and allocates nothing; with
 // one, only lights marked castsVolumetricShadows get shadow maps and light volumes, the rest cost

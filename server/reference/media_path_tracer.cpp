@@ -66,7 +66,13 @@ glm::dvec3 mediaPathSample(const Scene& scene, const EmbreeScene& embree, const 
     if (!scene.medium) return glm::dvec3(0.0);
     const Medium& medium = *scene.medium;
     const glm::dvec3 beta(medium.extinction()), sigmaS(medium.scattering);
-    const double phase = 1.0 / (4.0 * std::numbers::pi);
+    const double isotropicPhase = 1.0 / (4.0 * std::numbers::pi);
+    const double g = medium.phaseG;
+    // Phase of light arriving at a vertex travelling along `lightTravel` and leaving back along the
+    // path (towards the previous vertex, -w): shared/medium.h's convention.
+    auto phaseAt = [&](const glm::dvec3& lightTravel, const glm::dvec3& pathDirection) {
+        return medium.isotropic() ? isotropicPhase : henyeyGreenstein(glm::dot(lightTravel, -pathDirection), g);
+    };
     Rng rng(sampleKey);
     glm::dvec3 sum(0.0), throughput(1.0);
     glm::dvec3 o = origin, w = direction;
@@ -87,8 +93,9 @@ glm::dvec3 mediaPathSample(const Scene& scene, const EmbreeScene& embree, const 
             ++scatterEvents;
             for (size_t li = 0; li < scene.lights.size() && li < lights.size(); ++li) {
                 if (!scene.lights[li].castsVolumetricShadows || lights[li].type != LightType::Spot) continue;
-                glm::dvec3 toLight;
-                sum += throughput * phase * lightArriving(lights[li], beta, embree, x, toLight);
+                glm::dvec3 toLight(0.0);
+                const glm::dvec3 e = lightArriving(lights[li], beta, embree, x, toLight);
+                if (e != glm::dvec3(0.0)) sum += throughput * phaseAt(-toLight, w) * e;
             }
             if (scatterEvents >= settings.maxScatterEvents) break;
             if (scatterEvents > 3) {
@@ -97,7 +104,18 @@ glm::dvec3 mediaPathSample(const Scene& scene, const EmbreeScene& embree, const 
                 throughput /= q;
             }
             o = x;
-            w = uniformSphere(rng);  // isotropic: phase / pdf = 1
+            // Phase sampling: uniform for isotropic media (phase / pdf = 1; the random sequence of
+            // g = 0 stays what it was), else HG around the path's direction, the continuation w' with
+            // cosTheta = dot(w', w) (shared/medium.h); phase / pdf is 1 there too except in the uniform
+            // fallback of |g| < 1e-3, which the ratio corrects.
+            if (medium.isotropic()) {
+                w = uniformSphere(rng);
+            } else {
+                const glm::dvec3 next = sampleHenyeyGreenstein(w, g, rng.uniform(), rng.uniform());
+                const double cosTheta = glm::dot(next, w);
+                throughput *= henyeyGreenstein(cosTheta, g) / sampleHenyeyGreensteinPdf(cosTheta, g);
+                w = next;
+            }
             inMediumOnly = false;
             continue;
         }

@@ -7,16 +7,18 @@
 // exp(-beta t) to it), now over paths that scatter any number of times in the medium and, where asked,
 // bounce off the scene's diffuse surfaces in between.
 //
-// Light model as in media_single_scattering.h (shared/medium.h): isotropic phase, hard cone at
-// cosOuter, 1/d^2 cut at the range sphere with d clamped to kAirlightMinDistanceMeters, no range window,
-// so that maxScatterEvents = 1 is an unbiased Monte Carlo twin of the closed-form single scattering
-// (tests/media check it) and the difference between the two references is the multiple scattering an
+// Light model as in media_single_scattering.h (shared/medium.h): the medium's Henyey-Greenstein phase
+// (isotropic at g = 0) with shared/medium.h's angle convention, hard cone at cosOuter, 1/d^2 cut at
+// the range sphere with d clamped to kAirlightMinDistanceMeters, no range window, so that
+// maxScatterEvents = 1 is an unbiased Monte Carlo twin of the closed-form single scattering
+// (tests/media check it, for g = 0 and g = 0.6) and the difference between the two references is the multiple scattering an
 // LPV must add.
 //
 // Estimator: free-flight distances sampled from the channel-averaged exponential
 // p(t) = 1/3 sum_c beta_c exp(-beta_c t) (one-sample MIS over the colour channels, so a non-grey medium
 // stays unbiased), next-event estimation towards the light at every scattering vertex and diffuse
-// surface vertex (shadow rays through Embree, transmittance exp(-beta d)), isotropic phase sampling,
+// surface vertex (shadow rays through Embree, transmittance exp(-beta d), the phase at the vertex),
+// phase sampling of scattered directions (uniform at g = 0, else sampleHenyeyGreenstein: pdf = phase),
 // cosine-weighted diffuse bounces, Russian roulette after three scattering events.
 #include <cstdint>
 

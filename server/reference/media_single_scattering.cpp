@@ -45,6 +45,10 @@ glm::dvec3 singleScatteringAlongRay(const Scene& scene, const EmbreeScene& embre
         };
         auto add = [&](double a, double b) {
             if (!(b > a)) return;
+            if (!medium.isotropic()) {
+                sum += airlightPointWithPhase(medium, glm::dvec3(light.intensity), ray, a, b);
+                return;
+            }
             for (int c = 0; c < 3; ++c) sum[c] += coefficient[c] * airlightIntegral<double>(beta[c], ray.tc, ray.h, a, b);
         };
         uint64_t piece = 0;

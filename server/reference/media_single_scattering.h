@@ -3,18 +3,22 @@
 // reference for the participating-media passes (issue 7; thesis §3.1, Paper II). It computes the same
 // quantity as client/media's VolumetricRenderer, the airlight L_a of every spot light marked
 // castsVolumetricShadows along each view ray up to the first surface, under the same light model
-// (shared/medium.h: isotropic phase, hard cone at cosOuter, 1/d^2 cut at the range sphere, no range
-// window), so that the error of a GPU image against it is what the GPU method approximates: the
-// shadow map's discretisation and, for ray marching, the sampling along the ray.
+// (shared/medium.h: hard cone at cosOuter, 1/d^2 cut at the range sphere, no range window), so that the
+// error of a GPU image against it is what the GPU method approximates: the shadow map's discretisation,
+// for ray marching the sampling along the ray, and for the light volume (isotropic by construction,
+// Paper II) the medium's anisotropy. The phase is the medium's Henyey-Greenstein one (the angle
+// convention of shared/medium.h); isotropic media take the closed form unchanged, anisotropic ones
+// airlightPointWithPhase on every lit stretch.
 //
 // Per view ray, the lit candidates (spotIntervals) are cut into `strata` pieces of equal angle seen
 // from the light (t = tc + h tan(gamma): equiangular strata, Kulla and Fajardo 2012, which put pieces
 // where 1/d^2 concentrates the integrand). Visibility of the light, traced with Embree against the
 // scene's triangles, is probed at each piece's ends and at one jittered point inside it; where two
 // neighbouring probes disagree, bisection finds the shadow boundary, and every lit stretch between
-// boundaries adds its closed-form unshadowed airlight (airlightIntegral). What is left is a blocker
-// that enters and leaves between two probes (thinner than half a piece seen from the light), which
-// falls away as the strata grow; the tool reports the difference to a run at a quarter of the strata.
+// boundaries adds its closed-form unshadowed airlight (airlightIntegral, times the phase). What is left
+// is a blocker that enters and leaves between two probes (thinner than half a piece seen from the
+// light), which falls away as the strata grow; the tool reports the difference to a run at a quarter of
+// the strata.
 #include <cstdint>
 
 #include "server/embree_scene.h"

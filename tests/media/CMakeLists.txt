@@ -25,3 +25,20 @@ gtest_discover_tests(media_lpv_gpu_test PROPERTIES LABELS gpu TIMEOUT 120 DISCOV
 add_executable(media_lpv_rsm_gpu_test lpv_rsm_gpu_test.cpp)
 target_link_libraries(media_lpv_rsm_gpu_test PRIVATE lightwire_media lightwire_reference GTest::gtest GTest::gtest_main lightwire_warnings)
 gtest_discover_tests(media_lpv_rsm_gpu_test PROPERTIES LABELS gpu TIMEOUT 120 DISCOVERY_TIMEOUT 60)
+
+# The Henyey-Greenstein phase (issue 7: "isotropic phase, optionally Henyey-Greenstein"): its
+# normalisation, sampling and phase-weighted airlight (CPU), the references with it (CPU, Embree), and
+# the ray-marching baseline against them (GPU).
+add_executable(media_phase_test phase_function_test.cpp)
+target_link_libraries(media_phase_test PRIVATE lightwire_shared GTest::gtest_main lightwire_warnings)
+gtest_discover_tests(media_phase_test)
+
+add_executable(media_phase_reference_test phase_reference_test.cpp)
+target_link_libraries(media_phase_reference_test PRIVATE lightwire_media_reference GTest::gtest_main lightwire_warnings)
+gtest_discover_tests(media_phase_reference_test)
+
+add_executable(media_phase_gpu_test phase_gpu_test.cpp)
+target_link_libraries(media_phase_gpu_test PRIVATE lightwire_media lightwire_media_reference GTest::gtest GTest::gtest_main lightwire_warnings)
+target_compile_definitions(media_phase_gpu_test PRIVATE LW_SCENES_DIR="${CMAKE_BINARY_DIR}/scenes")
+add_dependencies(media_phase_gpu_test lightwire-scenes)
+gtest_discover_tests(media_phase_gpu_test PROPERTIES LABELS gpu TIMEOUT 120 DISCOVERY_TIMEOUT 60)

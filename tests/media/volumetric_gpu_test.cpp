@@ -146,6 +146,38 @@ TEST_F(VolumetricGpu, SceneDecidesWhatIsAllocated) {
     EXPECT_FALSE(error.empty());
 }
 
+TEST_F(VolumetricGpu, OnlyMarkedSpotLightsGetShadowMaps) {
+    // The scene decides per light (DESIGN.md): an unmarked spot costs nothing here, a marked point light
+    // gets no light volume (one shadow-map frustum cannot hold it; create() warns), and each marked spot
+    // adds exactly its shadow map (R32F + 32-bit depth) to the GPU memory.
+    Scene scene = openSpotScene();
+    SceneLight unmarked = scene.lights[0];
+    unmarked.name = "unmarked-spot";
+    unmarked.castsVolumetricShadows = false;
+    unmarked.light.position.x += 2.0f;
+    SceneLight point = scene.lights[0];
+    point.name = "marked-point";
+    point.light.type = LightType::Point;
+    scene.lights.push_back(unmarked);
+    scene.lights.push_back(point);
+    VolumetricSettings settings;
+    settings.shadowMapSize = 32;
+    std::string error;
+    auto one = VolumetricRenderer::create(scene, settings, error);
+    ASSERT_NE(one, nullptr) << error;
+    EXPECT_EQ(one->volumetricLightCount(), 1u);
+    EXPECT_EQ(one->shadowView(0).light->position, scene.lights[0].light.position);
+    scene.lights[1].castsVolumetricShadows = true;
+    auto two = VolumetricRenderer::create(scene, settings, error);
+    ASSERT_NE(two, nullptr) << error;
+    EXPECT_EQ(two->volumetricLightCount(), 2u);
+    EXPECT_EQ(two->gpuBytes() - one->gpuBytes(), size_t(32 * 32 * 8));
+    // Only the marked point light: nothing to do, nothing allocated, no error.
+    scene.lights[0].castsVolumetricShadows = scene.lights[1].castsVolumetricShadows = false;
+    EXPECT_EQ(VolumetricRenderer::create(scene, settings, error), nullptr);
+    EXPECT_TRUE(error.empty()) << error;
+}
+
 TEST_F(VolumetricGpu, NoOccludersLightVolumeEqualsAnalyticAirlight) {
     const Scene scene = openSpotScene();
     VolumetricSettings settings;

@@ -20,6 +20,10 @@ add_custom_target(media-eval
   COMMAND $<TARGET_FILE:lightwire-media-eval> --scene ${CMAKE_BINARY_DIR}/scenes/fog/fog.gltf --out ${_media_eval_out}/fog
           --multiple-spp 1024 --lpv-resolutions 16 32 --lpv-iterations 4 8 16 32 64
   COMMAND /usr/bin/python3 ${CMAKE_BINARY_DIR}/lightwire-media-eval-plot ${_media_eval_out}/fog/media_eval.csv
+  # The fog with Henyey-Greenstein g = 0.6: what the isotropic light volume costs against the HG reference.
+  COMMAND $<TARGET_FILE:lightwire-media-eval> --scene ${CMAKE_BINARY_DIR}/scenes/fog/fog.gltf --phase-g 0.6
+          --out ${_media_eval_out}/fog_hg0.6
+  COMMAND /usr/bin/python3 ${CMAKE_BINARY_DIR}/lightwire-media-eval-plot ${_media_eval_out}/fog_hg0.6/media_eval.csv
   COMMAND $<TARGET_FILE:lightwire-media-eval> --scene ${CMAKE_BINARY_DIR}/scenes/cornell/cornell.gltf --add-medium 0.1 0.4
           --out ${_media_eval_out}/cornell
   COMMAND /usr/bin/python3 ${CMAKE_BINARY_DIR}/lightwire-media-eval-plot ${_media_eval_out}/cornell/media_eval.csv

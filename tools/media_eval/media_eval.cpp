@@ -9,6 +9,10 @@
 // each row set without the reflective-shadow-map seed and with it (against the reference with diffuse
 // surface bounces).
 //
+// With --phase-g G (a Henyey-Greenstein medium, |G| < 1), the references and the ray march weight by the
+// phase while the light volume stays isotropic (Paper II's closed form): the same rows then measure the
+// light volume's anisotropy error against the HG reference instead of assuming it small (column phase_g).
+//
 // Run time is the method's own pass (LightVolume or RayMarch), median over --frames frames, each
 // bracketed by glFinish; the scene-distance and shadow-map passes both methods share are a separate
 // column. With GL timer queries that report plausible values (a real GPU) the GPU time is used, on
@@ -19,6 +23,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -151,6 +156,11 @@ int main(int argc, char** argv) {
     int lpvSeedSamples = media::LpvSettings{}.seedSamplesPerAxis;
     app.add_option("--lpv-seed-samples", lpvSeedSamples, "LPV single-scattering seed samples per cell and axis")
         ->check(CLI::Range(1, 8));
+    std::optional<float> phaseG;
+    app.add_option("--phase-g", phaseG,
+                   "override the medium's Henyey-Greenstein g (|g| < 1): the references and the ray march follow it, the "
+                   "light volume stays isotropic (Paper II), so its rows measure what anisotropy costs it")
+        ->check(CLI::Range(-0.999f, 0.999f));
     CLI11_PARSE(app, argc, argv);
 
     Scene scene = loadScene(scenePath);
@@ -167,15 +177,19 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "%s has no medium: nothing to evaluate\n", scenePath.c_str());
         return 1;
     }
+    if (phaseG) scene.medium->phaseG = *phaseG;
+    const float g = scene.medium->phaseG;
+    // Cached images depend on the phase: g != 0 gets its own file names (g = 0 keeps the old ones).
+    const std::string phaseTag = g == 0.0f ? std::string() : fmt::format("_g{}", g);
     std::filesystem::create_directories(outDir);
     const std::vector<Light> lights = scene.lightsAt(0.0);
     std::string error;
 
     // Reference, cached: it does not depend on anything the GPU side sweeps.
     const std::filesystem::path refPath =
-        std::filesystem::path(outDir) / fmt::format("reference_{}_{}x{}_s{}.pfm", scene.name, width, height, strata);
+        std::filesystem::path(outDir) / fmt::format("reference_{}{}_{}x{}_s{}.pfm", scene.name, phaseTag, width, height, strata);
     const std::filesystem::path coarsePath =
-        std::filesystem::path(outDir) / fmt::format("reference_{}_{}x{}_s{}.pfm", scene.name, width, height, strata / 4);
+        std::filesystem::path(outDir) / fmt::format("reference_{}{}_{}x{}_s{}.pfm", scene.name, phaseTag, width, height, strata / 4);
     Image ref, coarse;
     double refSeconds = 0.0;
     if (!readPfm(refPath, ref, error) || !readPfm(coarsePath, coarse, error)) {
@@ -215,7 +229,7 @@ int main(int argc, char** argv) {
         for (const bool surfaces : {false, true}) {
             const char* what = surfaces ? "medium+surfaces" : "medium";
             const std::filesystem::path msPath = std::filesystem::path(outDir) / fmt::format(
-                "reference_multiple_{}_{}_{}x{}_spp{}.pfm", what, scene.name, width, height, multipleSpp);
+                "reference_multiple_{}_{}{}_{}x{}_spp{}.pfm", what, scene.name, phaseTag, width, height, multipleSpp);
             Image multiple;
             if (!readPfm(msPath, multiple, error)) {
                 reference::MediaPathSettings ms;
@@ -248,9 +262,9 @@ int main(int argc, char** argv) {
         // independent estimate of the multiple scattering: its distance from the first is the noise floor.
         for (const uint64_t seed : {uint64_t(1), uint64_t(2)}) {
             const std::filesystem::path p1 = std::filesystem::path(outDir) / fmt::format(
-                "reference_pt_single_{}_{}x{}_spp{}_seed{}.pfm", scene.name, width, height, multipleSpp, seed);
+                "reference_pt_single_{}{}_{}x{}_spp{}_seed{}.pfm", scene.name, phaseTag, width, height, multipleSpp, seed);
             const std::filesystem::path pAll = std::filesystem::path(outDir) / fmt::format(
-                "reference_pt_all_{}_{}x{}_spp{}_seed{}.pfm", scene.name, width, height, multipleSpp, seed);
+                "reference_pt_all_{}{}_{}x{}_spp{}_seed{}.pfm", scene.name, phaseTag, width, height, multipleSpp, seed);
             Image single, all = seed == 1 ? multipleMediumOnly : Image();
             reference::MediaPathSettings ms;
             ms.width = width;
@@ -316,19 +330,24 @@ int main(int argc, char** argv) {
     renderer->renderRayMarch(camera, target.framebuffer(), width, height, convergedSteps);
     const Image converged = target.readLinear();
     csv << "scene,device,method,steps,shadow_map,shadow_bias,width,height,ms,wall_ms,gpu_ms,shared_ms,rel_l1,rel_rmse,"
-           "rel_l1_vs_shadowmap,first_ms\n";
+           "rel_l1_vs_shadowmap,first_ms,phase_g\n";
     auto row = [&](const std::string& method, int n, const Timing& t, const Image& img) {
         const double ms = t.gpuMs >= 0.0 ? t.gpuMs : t.wallMs;
         const double sharedMs = sharedTime.gpuMs >= 0.0 ? sharedTime.gpuMs : sharedTime.wallMs;
         const double l1 = relativeL1(img, ref), rmse = relativeRmse(img, ref), l1sm = relativeL1(img, converged);
-        csv << fmt::format("{},\"{}\",{},{},{},{},{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.5f},{:.5f},{:.5f},{:.2f}\n", scene.name,
+        csv << fmt::format("{},\"{}\",{},{},{},{},{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.5f},{:.5f},{:.5f},{:.2f},{}\n", scene.name,
                            device, method, n, shadowMap, shadowBias, width, height, ms, t.wallMs, t.gpuMs, sharedMs, l1, rmse,
-                           l1sm, t.firstMs);
+                           l1sm, t.firstMs, g);
         std::printf("%-12s %4d steps  %9.3f ms (first call %.0f ms)  rel L1 %.4f  rel RMSE %.4f  rel L1 vs %d-step march %.4f\n",
                     method.c_str(), n, ms, t.firstMs, l1, rmse, convergedSteps, l1sm);
     };
-    std::printf("%s, %dx%d, shadow map %d, %s; shared passes %.3f ms\n", scene.name.c_str(), width, height, shadowMap,
-                device.c_str(), sharedTime.gpuMs >= 0.0 ? sharedTime.gpuMs : sharedTime.wallMs);
+    std::printf("%s, %dx%d, shadow map %d, phase g %g, %s; shared passes %.3f ms\n", scene.name.c_str(), width, height, shadowMap,
+                double(g), device.c_str(), sharedTime.gpuMs >= 0.0 ? sharedTime.gpuMs : sharedTime.wallMs);
+    if (g != 0.0f)
+        std::printf("phase g = %g: the reference and the ray march are Henyey-Greenstein, the light volume isotropic "
+                    "(Paper II's closed form): its error includes the anisotropy; rel L1 vs the march is against an "
+                    "HG march too\n",
+                    double(g));
     row("reference", strata / 4, Timing{refSeconds * 1e3, -1.0}, coarse);
 
     auto evaluate = [&](media::VolumetricMethod method, int n, const std::string& name) {

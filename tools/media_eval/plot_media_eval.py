@@ -43,11 +43,17 @@ def main():
     lv = [r for r in rows if r["method"] == "lightvolume"]
     rm = sorted((r for r in rows if r["method"] == "raymarch"), key=lambda r: r["steps"])
     head = rows[0]
+    # Henyey-Greenstein g of the medium (lightwire-media-eval --phase-g); CSVs from before the column: 0.
+    g = float(head.get("phase_g") or 0.0)
+    phase = "" if g == 0.0 else f", phase g = {g:g}"
 
     lines = [
         f"Scene `{head['scene']}`, {head['width']}x{head['height']}, shadow map {head['shadow_map']}², "
         f"device {head['device']}; time = the method's own pass (shared scene-distance + shadow-map passes: "
-        f"{head['shared_ms']:.2f} ms). Error against the converged reference (exact ray-traced volumetric shadows).",
+        f"{head['shared_ms']:.2f} ms). Error against the converged reference (exact ray-traced volumetric shadows)."
+        + ("" if g == 0.0 else
+           f" Medium phase: Henyey-Greenstein g = {g:g}; the reference and the ray march weight by it, the light "
+           "volume is isotropic by construction (Paper II's closed form), so its error includes the anisotropy."),
         "",
         "| method | ms | rel. L1 error | rel. RMSE | rel. L1 vs. converged shadow-map march | first call ms |",
         "|---|---:|---:|---:|---:|---:|",
@@ -88,7 +94,8 @@ def main():
             ax.axhline(r["rel_l1"], color="grey", ls=":", lw=1, label="reference, own error")
     ax.set_xlabel("pass time [ms]")
     ax.set_ylabel("relative L1 error vs. reference")
-    ax.set_title(f"{head['scene']} {head['width']}x{head['height']}, shadow map {head['shadow_map']}\n{head['device']}", fontsize=9)
+    ax.set_title(f"{head['scene']} {head['width']}x{head['height']}, shadow map {head['shadow_map']}{phase}\n{head['device']}",
+                 fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()

@@ -3,6 +3,9 @@
 // integrand, uSteps midpoint samples over the part of the view ray that can be lit at all (inside the
 // spot's cone and range sphere, before the scene surface), one shadow-map lookup per sample. Clipping
 // to the cone first makes this a fair baseline: no samples are wasted outside the light.
+// Unlike the light volume's closed form it evaluates the medium's Henyey-Greenstein phase at every
+// sample (shared/medium.h's convention: cosTheta between the light's travel direction and -dir), so it
+// is the GPU method that stays consistent for g != 0.
 uniform vec3 uEye;
 uniform mat4 uWorldFromClip;
 uniform vec2 uViewportSize;
@@ -13,6 +16,7 @@ uniform vec3 uLightAxis;
 uniform float uCosOuter;
 uniform float uShadowBias;
 uniform int uSteps;
+uniform float uPhaseG;  // Henyey-Greenstein g, |g| < 1; 0 = isotropic
 layout(location = 0) out vec4 oColor;
 
 bool inCone(vec3 x) {
@@ -46,6 +50,14 @@ vec2 clipToCone(vec3 eye, vec3 dir, float a, float b) {
     return vec2(lo, hi);
 }
 
+// 4 pi p_HG(cosTheta): the phase relative to the isotropic 1 / (4 pi) that uLightCoefficient already
+// holds, exactly 1 at g = 0 so that isotropic media march the same numbers as before.
+float phaseRelativeToIsotropic(float cosTheta) {
+    if (uPhaseG == 0.0) return 1.0;
+    float denom = 1.0 + uPhaseG * uPhaseG - 2.0 * uPhaseG * cosTheta;
+    return (1.0 - uPhaseG * uPhaseG) / (denom * sqrt(denom));
+}
+
 void main() {
     vec2 ndc = gl_FragCoord.xy / uViewportSize * 2.0 - 1.0;
     vec4 far = uWorldFromClip * vec4(ndc, 1.0, 1.0);
@@ -72,7 +84,8 @@ void main() {
         vec4 sc = uShadowClipFromWorld * vec4(x, 1.0);
         ivec2 texel = clamp(ivec2((sc.xy / sc.w * 0.5 + 0.5) * vec2(size)), ivec2(0), size - 1);
         if (d > texelFetch(uShadowDistance, texel, 0).r * (1.0 + uShadowBias)) continue;
-        sum += exp(-uBeta * (t + d)) / max(d2, h2);
+        float cosTheta = clamp(-dot(lx, dir) / max(d, kAirlightMinDistance), -1.0, 1.0);
+        sum += exp(-uBeta * (t + d)) / max(d2, h2) * phaseRelativeToIsotropic(cosTheta);
     }
     oColor = vec4(uLightCoefficient * sum * dt, 0.0);
 }
