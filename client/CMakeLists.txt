@@ -7,7 +7,20 @@ set(LIGHTWIRE_ES3_SHADERS
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/clustered.vert
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/clustered.frag
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/tiled_depth.frag
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/distance.vert
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/distance.frag
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_volume.vert
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/fullscreen_far.vert
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/airlight_background.frag
+  ${CMAKE_BINARY_DIR}/generated/client/shaders/light_volume.frag
 )
+# The ES 3.0 light volumes' fragment shader shares the closed-form airlight with the GL 4.5 passes:
+# airlight.glsl is version-less, so the ES file is assembled from a prelude (#version 300 es +
+# precisions), that file and its own body, and validated and embedded as one file.
+lightwire_assemble_shader(OUTPUT ${CMAKE_BINARY_DIR}/generated/client/shaders/light_volume.frag
+  PARTS ${CMAKE_CURRENT_SOURCE_DIR}/shaders/es3_prelude.glsl
+        ${CMAKE_CURRENT_SOURCE_DIR}/media/shaders/airlight.glsl
+        ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_volume_body.frag)
 set(LIGHTWIRE_ES3_SHADERS ${LIGHTWIRE_ES3_SHADERS} CACHE INTERNAL "GLSL ES 3.00 shaders of the client")
 
 # Network side of the client: no GL, unit-testable.
@@ -25,6 +38,7 @@ add_library(lightwire_es3 STATIC
   gl/clustered_renderer.cpp
   gl/clustered_textures.cpp
   gl/clustered_overlay.cpp
+  gl/es3_light_volumes.cpp
 )
 target_link_libraries(lightwire_es3 PUBLIC lightwire_gl PRIVATE lightwire_warnings)
 

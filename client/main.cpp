@@ -223,6 +223,7 @@ int runHeadless(const Options& opt, const lw::Scene& scene, LightSource& src, fl
             seconds = pathKeys.front().timeSeconds + (opt.frames > 1 ? pathSeconds * f / (opt.frames - 1) : 0.0);
             params.camera = cameraOnPath(scene, opt.cameraPath, seconds).value_or(scene.camera);
         }
+        if (renderer->lightVolumes()) renderer->setVolumetricLights(scene.lightsAt(seconds));
         params.ambient = ambient;
         params.exposure = opt.exposure;
         params.displayOutput = !target.isFloat();
@@ -310,6 +311,7 @@ int runHeadless(const Options& opt, const lw::Scene& scene, LightSource& src, fl
                     min);
     }
     std::printf("shading:  %s\n", shadingSummary(*renderer).c_str());
+    if (renderer->lightVolumes()) std::printf("medium:   %s\n", renderer->lightVolumes()->summary().c_str());
     std::printf("passes:   %s\n", renderer->timer().report().c_str());
     if (opt.heatmap)
         std::printf("heatmap:  %.0f lighting computations (%.2f per pixel), %.0f light-pixel pairs that contribute (%.2f per pixel)\n",

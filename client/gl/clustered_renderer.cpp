@@ -45,7 +45,8 @@ bool parseShadingMode(const std::string& text, ShadingMode& mode) {
     return true;
 }
 
-std::unique_ptr<ClusteredRenderer> ClusteredRenderer::create(const Scene& scene, std::string& error, const ClusterConfig& config) {
+std::unique_ptr<ClusteredRenderer> ClusteredRenderer::create(const Scene& scene, std::string& error, const ClusterConfig& config,
+                                                             const Es3LightVolumeSettings& volumetric) {
     std::unique_ptr<ClusteredRenderer> r(new ClusteredRenderer());
     r->config_ = config;
     r->forward_ = compileProgram(kShader_forward_vert, kShader_forward_frag, "forward", error);
@@ -86,6 +87,9 @@ std::unique_ptr<ClusteredRenderer> ClusteredRenderer::create(const Scene& scene,
     u.displayOutput = glGetUniformLocation(p, "uDisplayOutput");
     u.outputMode = glGetUniformLocation(p, "uOutputMode");
     u.heatmapMax = glGetUniformLocation(p, "uHeatmapMax");
+    u.hasMedium = glGetUniformLocation(p, "uHasMedium");
+    u.extinction = glGetUniformLocation(p, "uExtinction");
+    u.airlight = glGetUniformLocation(p, "uAirlight");
     p = r->depth_.handle();
     r->ud_.clipFromWorld = glGetUniformLocation(p, "uClipFromWorld");
     r->ud_.viewFromWorld = glGetUniformLocation(p, "uViewFromWorld");
@@ -105,6 +109,11 @@ std::unique_ptr<ClusteredRenderer> ClusteredRenderer::create(const Scene& scene,
     r->indexCapacity_ = r->textures_.indexCapacity();
     r->assigner_.setIndexCapacity(r->indexCapacity_);
     r->setLights({});
+    // Null (nothing allocated) without a medium; null with `error` empty also when the context has no
+    // float colour buffer, which Es3LightVolumes::create has logged.
+    r->lightVolumes_ = Es3LightVolumes::create(scene, volumetric, error);
+    if (!r->lightVolumes_ && !error.empty()) return nullptr;
+    if (r->lightVolumes_) r->volumetricLights_ = scene.lightsAt(0.0);
     return r;
 }
 
@@ -144,6 +153,16 @@ void ClusteredRenderer::setLights(const std::vector<Light>& lights) {
     }
     lightTexture_.upload(lights_, primaryMinDistance_, vplMinDistance_);
     lightsDirty_ = true;
+}
+
+void ClusteredRenderer::setVolumetricLights(const std::vector<Light>& sceneLights) {
+    // 14 four-byte fields and no padding, so bytes compare values.
+    static_assert(sizeof(Light) == 56, "Light compared with memcmp");
+    if (sceneLights.size() == volumetricLights_.size() &&
+        (sceneLights.empty() || std::memcmp(sceneLights.data(), volumetricLights_.data(), sceneLights.size() * sizeof(Light)) == 0))
+        return;
+    volumetricLights_ = sceneLights;
+    volumetricDirty_ = true;
 }
 
 void ClusteredRenderer::drawGeometry() const {
@@ -323,6 +342,23 @@ void ClusteredRenderer::render(const FrameParams& params, ShadingMode mode, Outp
     stats_.clusterGpuBytes = textures_.gpuBytes();
     stats_.lightGpuBytes = lightTexture_.gpuBytes();
 
+    const bool medium = lightVolumes_ && output == OutputMode::Radiance;
+    const bool volumetricStale = volumetricDirty_ || width != volumetricWidth_ || height != volumetricHeight_ ||
+                                 std::memcmp(&volumetricClipFromWorld_, &clipFromWorld, sizeof(glm::mat4)) != 0;
+    if (medium && volumetricStale) {
+        GLint previous = 0;
+        glGetIntegerv(GL_DRAW_FRAMEBUFFER_BINDING, &previous);
+        lightVolumes_->render(cam, volumetricLights_, mesh_, width, height, &timer_);
+        glBindFramebuffer(GL_FRAMEBUFFER, static_cast<GLuint>(previous));
+        glViewport(0, 0, width, height);
+        glEnable(GL_DEPTH_TEST);
+        glDepthFunc(GL_LESS);
+        volumetricDirty_ = false;
+        volumetricClipFromWorld_ = clipFromWorld;
+        volumetricWidth_ = width;
+        volumetricHeight_ = height;
+    }
+
     timer_.begin("Forward");
     glClearColor(0.0f, 0.0f, 0.0f, 1.0f);
     glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
@@ -345,7 +381,15 @@ void ClusteredRenderer::render(const FrameParams& params, ShadingMode mode, Outp
     glActiveTexture(GL_TEXTURE2);
     glBindTexture(GL_TEXTURE_2D, textures_.indices());
     glUniform1i(uc_.indices, 2);
+    glUniform1i(uc_.hasMedium, medium ? 1 : 0);
+    if (medium) {
+        glUniform3fv(uc_.extinction, 1, glm::value_ptr(lightVolumes_->extinction()));
+        glActiveTexture(GL_TEXTURE3);
+        glBindTexture(GL_TEXTURE_2D, lightVolumes_->airlightTexture());
+        glUniform1i(uc_.airlight, 3);
+    }
     drawGeometry();
+    if (medium) lightVolumes_->drawBackground(params.displayOutput, params.exposure);
     glActiveTexture(GL_TEXTURE0);
     timer_.end();
     timer_.endFrame();

@@ -6,12 +6,17 @@
 //              2D tiles, forward shading with the same shader (one slice per tile);
 //   brute:     every light at every fragment (forward.frag, the reference the others must match).
 // A frame is a fixed list of named, timed passes: DepthPrepass (tiled only) -> ClusterAssign -> Upload
-// -> Forward. Assignment reruns only when the lights, the camera or the viewport changed.
+// -> [SceneDistance -> ShadowMap -> LightVolume] -> Forward. Assignment reruns only when the lights, the
+// camera or the viewport changed. The bracketed passes run only when the scene has a medium with
+// volumetric spot lights and the context a float colour buffer (es3_light_volumes.h); Forward then
+// composes L_d exp(-beta t) + L_a, and L_a alone where no surface is (clustered and tiled modes;
+// brute force keeps forward.frag as is).
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "client/gl/clustered_textures.h"
+#include "client/gl/es3_light_volumes.h"
 #include "client/gl/forward_renderer.h"
 #include "client/gl/gl_objects.h"
 #include "client/gl/scene_mesh.h"
@@ -50,9 +55,13 @@ struct ShadingStats {
 
 class ClusteredRenderer {
 public:
-    static std::unique_ptr<ClusteredRenderer> create(const Scene& scene, std::string& error, const ClusterConfig& config = {});
+    static std::unique_ptr<ClusteredRenderer> create(const Scene& scene, std::string& error, const ClusterConfig& config = {},
+                                                     const Es3LightVolumeSettings& volumetric = {});
 
     void setLights(const std::vector<Light>& lights);
+    // The scene's own lights now (Scene::lightsAt), for the volumetric spot lights; the scene's lights at
+    // time 0 until called. The volumetric passes rerun only when these, the camera or the viewport changed.
+    void setVolumetricLights(const std::vector<Light>& sceneLights);
     // Draws into the bound framebuffer, which is `width` x `height`.
     void render(const FrameParams& params, ShadingMode mode, OutputMode output, int width, int height);
 
@@ -69,7 +78,11 @@ public:
     const ShadingStats& stats() const { return stats_; }
     const ClusterGrid& grid() const { return grid_; }
     PassTimer& timer() { return timer_; }
-    size_t gpuBytes() const { return mesh_.gpuBytes() + lightTexture_.gpuBytes() + textures_.gpuBytes(); }
+    size_t gpuBytes() const {
+        return mesh_.gpuBytes() + lightTexture_.gpuBytes() + textures_.gpuBytes() + (lightVolumes_ ? lightVolumes_->gpuBytes() : 0);
+    }
+    // Null when the frame has no single scattering (no medium, no volumetric light, no float target).
+    const Es3LightVolumes* lightVolumes() const { return lightVolumes_.get(); }
 
 private:
     ClusteredRenderer() = default;
@@ -112,6 +125,13 @@ private:
     ShadingStats stats_;
     PassTimer timer_;
 
+    std::unique_ptr<Es3LightVolumes> lightVolumes_;
+    std::vector<Light> volumetricLights_;
+    // Dirty tracking of the airlight target: what it was last rendered for.
+    bool volumetricDirty_ = true;
+    glm::mat4 volumetricClipFromWorld_{0.0f};
+    int volumetricWidth_ = 0, volumetricHeight_ = 0;
+
     struct ForwardUniforms {
         GLint clipFromWorld = -1, lights = -1, lightCount = -1, cameraPosition = -1, ambient = -1, exposure = -1, displayOutput = -1;
     } uf_;
@@ -119,6 +139,7 @@ private:
         GLint clipFromWorld = -1, viewFromWorld = -1, lights = -1, ranges = -1, indices = -1, globalCount = -1, cascadeCount = -1;
         GLint depthBegin = -1, depthEnd = -1, invLogRatio = -1, slices = -1, tilePx = -1, tilesX = -1, tilesY = -1, first = -1;
         GLint cameraPosition = -1, ambient = -1, exposure = -1, displayOutput = -1, outputMode = -1, heatmapMax = -1;
+        GLint hasMedium = -1, extinction = -1, airlight = -1;
     } uc_;
     struct DepthUniforms {
         GLint clipFromWorld = -1, viewFromWorld = -1, packed = -1, logNear = -1, invLogRange = -1;

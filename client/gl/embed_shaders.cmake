@@ -16,8 +16,14 @@
 #      Files whose #version says "es" must say exactly "#version 300 es" (the ES 3.0 client must not use
 #      ES 3.1+ features); desktop (gl45) shaders may use any desktop #version.
 
-set(LIGHTWIRE_EMBED_SHADERS_SCRIPT "${CMAKE_CURRENT_LIST_DIR}/embed_shaders_script.cmake")
-set(LIGHTWIRE_VALIDATE_SHADERS_SCRIPT "${CMAKE_CURRENT_LIST_DIR}/validate_shaders_script.cmake")
+#   lightwire_assemble_shader(OUTPUT <file> PARTS <first part, starting with #version> <more parts...>)
+#   -> at build time concatenates the parts into OUTPUT (GLSL has no #include), so version-less code can be
+#      shared between the ES 3.0 and the GL 4.5 shaders; list OUTPUT in the SOURCES of the two functions
+#      above, from the same directory (it is a custom command's output).
+
+# The scripts are found through CMAKE_CURRENT_FUNCTION_LIST_DIR, not variables set here: a variable set
+# when client/CMakeLists.txt includes this file is not in scope in tests/, so the validation tests
+# registered there ran "cmake -P ''", which does nothing and passes.
 
 function(lightwire_embed_shaders)
   cmake_parse_arguments(ARG "" "TARGET;OUTPUT_HEADER" "SOURCES" ${ARGN})
@@ -35,8 +41,8 @@ function(lightwire_embed_shaders)
   string(REPLACE ";" "|" sources_arg "${sources}")
   add_custom_command(
     OUTPUT "${header}"
-    COMMAND ${CMAKE_COMMAND} "-DOUTPUT=${header}" "-DSOURCES=${sources_arg}" -P "${LIGHTWIRE_EMBED_SHADERS_SCRIPT}"
-    DEPENDS ${sources} "${LIGHTWIRE_EMBED_SHADERS_SCRIPT}"
+    COMMAND ${CMAKE_COMMAND} "-DOUTPUT=${header}" "-DSOURCES=${sources_arg}" -P "${CMAKE_CURRENT_FUNCTION_LIST_DIR}/embed_shaders_script.cmake"
+    DEPENDS ${sources} "${CMAKE_CURRENT_FUNCTION_LIST_DIR}/embed_shaders_script.cmake"
     COMMENT "Embedding shaders into ${header}"
     VERBATIM)
   # Listing the generated header as a source makes the target's compiles wait for it.
@@ -62,5 +68,24 @@ function(lightwire_validate_shaders)
   string(REPLACE ";" "|" sources_arg "${sources}")
   add_test(NAME ${ARG_TEST_NAME}
     COMMAND ${CMAKE_COMMAND} "-DVALIDATOR=${LIGHTWIRE_GLSLANG_VALIDATOR}" "-DSOURCES=${sources_arg}"
-            -P "${LIGHTWIRE_VALIDATE_SHADERS_SCRIPT}")
+            -P "${CMAKE_CURRENT_FUNCTION_LIST_DIR}/validate_shaders_script.cmake")
+endfunction()
+
+function(lightwire_assemble_shader)
+  cmake_parse_arguments(ARG "" "OUTPUT" "PARTS" ${ARGN})
+  if(NOT ARG_OUTPUT OR NOT ARG_PARTS)
+    message(FATAL_ERROR "lightwire_assemble_shader(OUTPUT <file> PARTS <files...>)")
+  endif()
+  set(parts "")
+  foreach(part IN LISTS ARG_PARTS)
+    get_filename_component(abs "${part}" ABSOLUTE BASE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
+    list(APPEND parts "${abs}")
+  endforeach()
+  string(REPLACE ";" "|" parts_arg "${parts}")
+  add_custom_command(
+    OUTPUT "${ARG_OUTPUT}"
+    COMMAND ${CMAKE_COMMAND} "-DOUTPUT=${ARG_OUTPUT}" "-DPARTS=${parts_arg}" "-DROOT=${CMAKE_SOURCE_DIR}" -P "${CMAKE_CURRENT_FUNCTION_LIST_DIR}/assemble_shader_script.cmake"
+    DEPENDS ${parts} "${CMAKE_CURRENT_FUNCTION_LIST_DIR}/assemble_shader_script.cmake"
+    COMMENT "Assembling ${ARG_OUTPUT}"
+    VERBATIM)
 endfunction()

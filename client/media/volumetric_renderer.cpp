@@ -10,6 +10,7 @@
 
 #include "client/gl/shader.h"
 #include "media_shaders_embedded.h"
+#include "shared/light_volume.h"
 #include "shared/log.h"
 
 namespace lw::media {
@@ -17,80 +18,8 @@ namespace {
 
 // Shadow maps hold radial distance; where nothing was drawn they keep this ("unoccluded").
 constexpr float kNoSurface = 1e30f;
-// One shadow map covers a frustum, so a cone wider than this is cut to it (a point light or a wider
-// spot would need a cube map, which Paper II does not describe).
-constexpr float kMaxHalfAngleRadians = 1.3963f;  // 80 degrees
-// The unoccluded part of the volume closes a little outside the range sphere, so its flat triangles
-// (which sag inward between vertices) still enclose the sphere; the airlight itself is cut at the range.
-constexpr float kFarSlack = 1.05f;
-
 std::string withAirlight(const char* fragmentBody) {
     return std::string("#version 450 core\n") + kShader_airlight_glsl + "\n" + fragmentBody;
-}
-
-// The same map as light_volume.vert: square [-1, 1]^2 onto the unit disk, border onto the circle.
-glm::dvec2 concentricDisk(glm::dvec2 s) {
-    if (s.x == 0.0 && s.y == 0.0) return glm::dvec2(0.0);
-    const double q = std::numbers::pi / 4.0;
-    double r, phi;
-    if (std::abs(s.x) > std::abs(s.y)) {
-        r = s.x;
-        phi = q * (s.y / s.x);
-    } else {
-        r = s.y;
-        phi = 2.0 * q - q * (s.x / s.y);
-    }
-    return r * glm::dvec2(std::cos(phi), std::sin(phi));
-}
-
-// Index buffer of the light volume for an N x N grid plus the apex (vertex N*N), every triangle wound
-// so that its normal points out of the lit volume. The winding is decided per triangle on the
-// undisplaced unit directions (cap: away from the light; fan: away from the axis), so it does not
-// depend on the disk map's handedness, only on the world frame the directions are expressed in (which
-// must be the one light_volume.vert uses); displacement cannot flip it, because every triangle stays a
-// radial graph over its directions (the surface is star-shaped around the light).
-std::vector<uint32_t> lightVolumeIndices(int n) {
-    auto dirOf = [n](int i, int j) {
-        const glm::dvec2 d = concentricDisk(glm::dvec2(i, j) / double(n - 1) * 2.0 - 1.0);
-        // light_volume.vert maps (x, y) to axis + x u + y v, and renderShadowMaps builds u, v with
-        // u x v = -axis; in the right-handed frame (u, v, u x v) that direction is (x, y, -1). A +1 here
-        // would mirror the frame and wind every face inward, negating the whole image (tan(outer) = 1:
-        // only orientation matters).
-        return glm::normalize(glm::dvec3(d.x, d.y, -1.0));
-    };
-    std::vector<glm::dvec3> dirs(size_t(n) * n);
-    for (int j = 0; j < n; ++j)
-        for (int i = 0; i < n; ++i) dirs[size_t(j) * n + i] = dirOf(i, j);
-    std::vector<uint32_t> idx;
-    idx.reserve(size_t(n - 1) * (n - 1) * 6 + size_t(4) * (n - 1) * 3);
-    auto emitCap = [&](uint32_t a, uint32_t b, uint32_t c) {
-        const glm::dvec3 &A = dirs[a], &B = dirs[b], &C = dirs[c];
-        if (glm::dot(glm::cross(B - A, C - A), A + B + C) >= 0.0) idx.insert(idx.end(), {a, b, c});
-        else idx.insert(idx.end(), {a, c, b});
-    };
-    for (int j = 0; j + 1 < n; ++j) {
-        for (int i = 0; i + 1 < n; ++i) {
-            const uint32_t a = uint32_t(j * n + i), b = a + 1, c = a + uint32_t(n), d = c + 1;
-            emitCap(a, b, d);
-            emitCap(a, d, c);
-        }
-    }
-    // Rim, walked around the square's border once; fan each edge to the apex.
-    std::vector<uint32_t> rim;
-    for (int i = 0; i < n - 1; ++i) rim.push_back(uint32_t(i));                       // bottom row
-    for (int j = 0; j < n - 1; ++j) rim.push_back(uint32_t(j * n + n - 1));           // right column
-    for (int i = n - 1; i > 0; --i) rim.push_back(uint32_t((n - 1) * n + i));         // top row
-    for (int j = n - 1; j > 0; --j) rim.push_back(uint32_t(j * n));                   // left column
-    const uint32_t apex = uint32_t(n) * uint32_t(n);
-    for (size_t k = 0; k < rim.size(); ++k) {
-        const uint32_t p = rim[k], q = rim[(k + 1) % rim.size()];
-        const glm::dvec3 P = dirs[p], Q = dirs[q];
-        glm::dvec3 out = 0.5 * (P + Q);
-        out.z = 0.0;  // away from the axis
-        if (glm::dot(glm::cross(P, Q), out) >= 0.0) idx.insert(idx.end(), {apex, p, q});
-        else idx.insert(idx.end(), {apex, q, p});
-    }
-    return idx;
 }
 
 gl::Texture createTexture2D(GLenum format, int width, int height) {
@@ -152,8 +81,9 @@ std::unique_ptr<VolumetricRenderer> VolumetricRenderer::create(const Scene& scen
         return nullptr;
     }
     if (!scene.medium->isotropic())
-        log::warn("{}: medium phase g = {} is rendered isotropic: the closed-form airlight (Sun et al. 2005, "
-                  "Paper II) assumes isotropic scattering",
+        log::warn("{}: medium phase g = {}: the LightVolume pass is approximate, rendered isotropic, because the "
+                  "closed-form airlight (Sun et al. 2005, Paper II) assumes isotropic scattering (so does the LPV's "
+                  "injection); the RayMarch pass evaluates Henyey-Greenstein per step",
                   scene.name, scene.medium->phaseG);
 
     std::unique_ptr<VolumetricRenderer> r(new VolumetricRenderer());
@@ -272,24 +202,10 @@ void VolumetricRenderer::renderShadowMaps(const std::vector<Light>& lights) {
     glViewport(0, 0, n, n);
     for (Volume& v : volumes_) {
         if (v.lightIndex < lights.size()) v.light = lights[v.lightIndex];
-        const glm::vec3 axis = glm::normalize(v.light.direction);
-        const glm::vec3 helper = std::abs(axis.y) < 0.9f ? glm::vec3(0, 1, 0) : glm::vec3(1, 0, 0);
-        v.u = glm::normalize(glm::cross(axis, helper));
-        v.v = glm::cross(v.u, axis);  // u x v = -axis: a right-handed view basis looking down +axis
-        glm::mat4 view(1.0f);
-        for (int c = 0; c < 3; ++c) {
-            view[c][0] = v.u[c];
-            view[c][1] = v.v[c];
-            view[c][2] = -axis[c];
-        }
-        view[3][0] = -glm::dot(v.u, v.light.position);
-        view[3][1] = -glm::dot(v.v, v.light.position);
-        view[3][2] = glm::dot(axis, v.light.position);
-        const float halfAngle = std::min(std::acos(std::clamp(v.light.cosOuter, 0.0f, 1.0f)), kMaxHalfAngleRadians);
-        // tan(fovy / 2) = tan(outer): the shadow map's NDC is exactly the light volume's disk point.
-        const glm::mat4 proj = glm::perspective(2.0f * halfAngle, 1.0f, std::max(1e-3f, 1e-3f * v.light.rangeMeters),
-                                                v.light.rangeMeters * kFarSlack * 1.5f);
-        v.shadowClipFromWorld = proj * view;
+        const SpotShadowFrame frame = spotShadowFrame(v.light);
+        v.u = frame.u;
+        v.v = frame.v;
+        v.shadowClipFromWorld = frame.shadowClipFromWorld;
         const float clear[4] = {kNoSurface, 0, 0, 0};
         glBindFramebuffer(GL_FRAMEBUFFER, v.framebuffer.handle());
         glClearNamedFramebufferfv(v.framebuffer.handle(), GL_COLOR, 0, clear);
@@ -341,11 +257,11 @@ void VolumetricRenderer::renderLightVolumes(const Camera& camera, GLuint targetF
     glBindVertexArray(gridVao_.handle());
     for (const Volume& v : volumes_) {
         setLightUniforms(p, v);
-        const float halfAngle = std::min(std::acos(std::clamp(v.light.cosOuter, 0.0f, 1.0f)), kMaxHalfAngleRadians);
+        const SpotShadowFrame frame = spotShadowFrame(v.light);
         glProgramUniform3fv(p, loc(p, "uLightU"), 1, glm::value_ptr(v.u));
         glProgramUniform3fv(p, loc(p, "uLightV"), 1, glm::value_ptr(v.v));
-        glProgramUniform1f(p, loc(p, "uTanOuter"), std::tan(halfAngle));
-        glProgramUniform1f(p, loc(p, "uFarDistance"), v.light.rangeMeters * kFarSlack);
+        glProgramUniform1f(p, loc(p, "uTanOuter"), frame.tanOuter);
+        glProgramUniform1f(p, loc(p, "uFarDistance"), frame.farDistanceMeters);
         glBindTextureUnit(1, v.distance.handle());
         glDrawElements(GL_TRIANGLES, indexCount_, GL_UNSIGNED_INT, nullptr);
     }
@@ -363,6 +279,7 @@ void VolumetricRenderer::renderRayMarch(const Camera& camera, GLuint targetFrame
     glProgramUniform3fv(p, loc(p, "uEye"), 1, glm::value_ptr(camera.position));
     glProgramUniform2f(p, loc(p, "uViewportSize"), float(width), float(height));
     glProgramUniform1i(p, loc(p, "uSteps"), std::max(1, steps));
+    glProgramUniform1f(p, loc(p, "uPhaseG"), medium_.phaseG);
     glProgramUniform1i(p, loc(p, "uSceneDistance"), 0);
     glProgramUniform1i(p, loc(p, "uShadowDistance"), 1);
     glBindTextureUnit(0, sceneDistance_.handle());
@@ -370,7 +287,7 @@ void VolumetricRenderer::renderRayMarch(const Camera& camera, GLuint targetFrame
     for (const Volume& v : volumes_) {
         setLightUniforms(p, v);
         glProgramUniformMatrix4fv(p, loc(p, "uShadowClipFromWorld"), 1, GL_FALSE, glm::value_ptr(v.shadowClipFromWorld));
-        glProgramUniform1f(p, loc(p, "uCosOuter"), std::max(v.light.cosOuter, std::cos(kMaxHalfAngleRadians)));
+        glProgramUniform1f(p, loc(p, "uCosOuter"), std::max(v.light.cosOuter, std::cos(kLightVolumeMaxHalfAngleRadians)));
         glBindTextureUnit(1, v.distance.handle());
         glDrawArrays(GL_TRIANGLES, 0, 3);
     }

@@ -45,6 +45,12 @@ uniform bool uDisplayOutput;  // true: the target is 8-bit, so tone-map here
 // 2: raw counts for measurement: R = lights evaluated, G = lights contributing (irradiance > 0).
 uniform int uOutputMode;
 uniform float uHeatmapMax;
+// Participating medium (thesis §3, Paper II; client/gl/es3_light_volumes.h), radiance output only:
+// L = L_d exp(-beta t) + L_a, with t the distance to the eye and L_a the light volumes' airlight of
+// this pixel, before tone mapping.
+uniform bool uHasMedium;
+uniform vec3 uExtinction;  // beta [1/m]
+uniform sampler2D uAirlight;
 
 in vec3 vWorldPosition;
 in vec3 vNormal;
@@ -153,5 +159,8 @@ void main() {
         return;
     }
     vec3 radiance = vAlbedo * (e / kPi + uAmbient);
+    if (uHasMedium)
+        radiance = radiance * exp(-uExtinction * length(vWorldPosition - uCameraPosition)) +
+                   texelFetch(uAirlight, ivec2(gl_FragCoord.xy), 0).rgb;
     fragColor = vec4(uDisplayOutput ? toneMap(radiance) : radiance, 1.0);
 }

@@ -17,3 +17,16 @@ add_executable(window_overlay_test window_overlay_test.cpp)
 target_link_libraries(window_overlay_test PRIVATE lightwire_es3 PkgConfig::STB GTest::gtest GTest::gtest_main lightwire_warnings)
 add_test(NAME window_overlay_test COMMAND window_overlay_test)
 set_tests_properties(window_overlay_test PROPERTIES LABELS "gpu" TIMEOUT 120)
+
+# The ES 3.0 light volumes (volumetric single scattering, issue 7; thesis §3.1 Paper II) on the fog
+# scene, against the GL 4.5 light volumes and the ray-traced single-scattering reference. The GL 4.5
+# image comes from its own library: a desktop translation unit (LW_GL_DESKTOP, which lightwire_media
+# passes on PUBLIC) cannot share a TU, or a target's compile definitions, with ES code (client/gl/gl.h).
+add_library(lightwire_test_gl45_light_volume_image STATIC gl45_light_volume_image.cpp)
+target_link_libraries(lightwire_test_gl45_light_volume_image PUBLIC lightwire_shared PRIVATE lightwire_media lightwire_warnings)
+add_executable(es3_light_volumes_test es3_light_volumes_test.cpp)
+target_link_libraries(es3_light_volumes_test PRIVATE lightwire_es3 lightwire_test_gl45_light_volume_image lightwire_media_reference
+                      OpenGL::OpenGL GTest::gtest GTest::gtest_main lightwire_warnings)
+target_compile_definitions(es3_light_volumes_test PRIVATE LW_SCENES_DIR="${CMAKE_BINARY_DIR}/scenes")
+add_dependencies(es3_light_volumes_test lightwire-scenes)
+gtest_discover_tests(es3_light_volumes_test PROPERTIES LABELS gpu TIMEOUT 600 DISCOVERY_TIMEOUT 60)

@@ -1,7 +1,8 @@
 // Single-scattering airlight of one point/spot light in a homogeneous isotropic medium (thesis §3,
 // Sun et al. 2005), a line-by-line float transliteration of lw::airlightIntegral<float> in
 // shared/medium.h (see there for the derivation): tests/media compare the two.
-// Prepended to light_volume.frag, ray_march.frag and airlight_unshadowed.frag after the #version line.
+// Version-less: prepended to light_volume.frag, ray_march.frag and airlight_unshadowed.frag after the
+// #version line, and assembled at build time into the ES 3.0 client's light_volume.frag (client/CMakeLists.txt).
 
 const float kPi = 3.14159265358979;
 const float kAirlightMinDistance = 1e-3;  // kAirlightMinDistanceMeters: rays through the light

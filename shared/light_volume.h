@@ -1,0 +1,41 @@
+#pragma once
+// The CPU side of Paper II's polygonal light volumes (thesis §3.1), shared by the GL 4.5 renderer
+// (client/media/volumetric_renderer.*) and the ES 3.0 one (client/gl/es3_light_volumes.*), so that both
+// draw the same volume: the spot light's shadow-map frame and the index buffer of the closed grid-plus-
+// fan surface whose vertices the light_volume.vert shaders place from gl_VertexID and the shadow map.
+#include <cstdint>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "shared/light.h"
+
+namespace lw {
+
+// One shadow map covers a frustum, so a cone wider than this is cut to it (a point light or a wider
+// spot would need a cube map, which Paper II does not describe).
+inline constexpr float kLightVolumeMaxHalfAngleRadians = 1.3963f;  // 80 degrees
+// The unoccluded part of the volume closes a little outside the range sphere, so its flat triangles
+// (which sag inward between vertices) still enclose the sphere; the airlight itself is cut at the range.
+inline constexpr float kLightVolumeFarSlack = 1.05f;
+
+// The frame a spot light's shadow map and light volume share.
+struct SpotShadowFrame {
+    glm::vec3 axis{0, 0, -1};
+    glm::vec3 u{1, 0, 0}, v{0, 1, 0};  // basis across the axis: the shadow map's x and y, u x v = -axis
+    float halfAngleRadians = 0.0f;     // cone half angle, cut at kLightVolumeMaxHalfAngleRadians
+    float tanOuter = 0.0f;
+    float farDistanceMeters = 0.0f;    // where an unoccluded direction's boundary sits (range * slack)
+    // tan(fovy / 2) = tan(outer): the shadow map's NDC is exactly the light volume's disk point.
+    glm::mat4 shadowClipFromWorld{1.0f};
+};
+SpotShadowFrame spotShadowFrame(const Light& light);
+
+// Square [-1, 1]^2 onto the unit disk, border onto the circle (Shirley-Chiu), as light_volume.vert maps.
+glm::dvec2 concentricDisk(glm::dvec2 s);
+
+// Index buffer of the light volume for an N x N grid plus the apex (vertex N*N), every triangle wound
+// so that its normal points out of the lit volume. 2 (N-1)^2 grid + 4 (N-1) fan triangles.
+std::vector<uint32_t> lightVolumeIndices(int n);
+
+}  // namespace lw
