@@ -6,6 +6,8 @@
 
 #include <glm/gtc/matrix_transform.hpp>
 
+#include "shared/log.h"
+
 namespace lw {
 
 SpotShadowFrame spotShadowFrame(const Light& light) {
@@ -93,6 +95,23 @@ std::vector<uint32_t> lightVolumeIndices(int n) {
         else idx.insert(idx.end(), {apex, q, p});
     }
     return idx;
+}
+
+std::vector<uint32_t> lightVolumeLights(const Scene& scene) {
+    std::vector<uint32_t> marked;
+    if (!scene.medium) return marked;
+    for (uint32_t i = 0; i < scene.lights.size(); ++i) {
+        const SceneLight& sl = scene.lights[i];
+        if (!sl.castsVolumetricShadows) continue;
+        if (sl.light.type != LightType::Spot) {
+            log::warn("{}: light '{}' casts volumetric shadows but is a {} light; Paper II light volumes need "
+                      "a spot light's single shadow-map frustum, so it gets none",
+                      scene.name, sl.name, toString(sl.light.type));
+            continue;
+        }
+        marked.push_back(i);
+    }
+    return marked;
 }
 
 }  // namespace lw

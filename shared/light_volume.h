@@ -9,6 +9,7 @@
 #include <glm/glm.hpp>
 
 #include "shared/light.h"
+#include "shared/scene.h"
 
 namespace lw {
 
@@ -30,6 +31,11 @@ struct SpotShadowFrame {
     glm::mat4 shadowClipFromWorld{1.0f};
 };
 SpotShadowFrame spotShadowFrame(const Light& light);
+
+// The scene lights that get a light volume: those marked castsVolumetricShadows that are spot lights
+// (indices into scene.lights). Others marked are skipped with a warning naming them: one shadow map
+// covers one frustum. Empty without a medium (DESIGN.md "Scenes decide the work").
+std::vector<uint32_t> lightVolumeLights(const Scene& scene);
 
 // Square [-1, 1]^2 onto the unit disk, border onto the circle (Shirley-Chiu), as light_volume.vert maps.
 glm::dvec2 concentricDisk(glm::dvec2 s);

@@ -83,18 +83,7 @@ Es3LightVolumes::~Es3LightVolumes() = default;
 std::unique_ptr<Es3LightVolumes> Es3LightVolumes::create(const Scene& scene, const Es3LightVolumeSettings& settings, std::string& error) {
     error.clear();
     if (!scene.medium) return nullptr;  // no medium, no volumetric pass (DESIGN.md "Scenes decide the work")
-    std::vector<uint32_t> marked;
-    for (uint32_t i = 0; i < scene.lights.size(); ++i) {
-        const SceneLight& sl = scene.lights[i];
-        if (!sl.castsVolumetricShadows) continue;
-        if (sl.light.type != LightType::Spot) {
-            log::warn("{}: light '{}' casts volumetric shadows but is a {} light; Paper II light volumes need "
-                      "a spot light's single shadow-map frustum, so it gets none",
-                      scene.name, sl.name, toString(sl.light.type));
-            continue;
-        }
-        marked.push_back(i);
-    }
+    const std::vector<uint32_t> marked = lightVolumeLights(scene);
     if (marked.empty()) return nullptr;
     const int n = settings.shadowMapSize;
     if (n < 2 || n > kMaxShadowMapSize) {

@@ -25,6 +25,7 @@
 #include "shared/scene.h"
 #include "tests/client/gl45_light_volume_image.h"
 #include "tests/support/image_compare.h"
+#include "tests/support/test_image_dump.h"
 
 namespace lw::gl {
 namespace {
@@ -53,14 +54,7 @@ const Scene& fogScene() {
     return scene;
 }
 
-void dump(const Image& image, const std::string& name) {
-    const char* dir = std::getenv("LW_MEDIA_TEST_OUT");
-    if (!dir) return;
-    std::filesystem::create_directories(dir);
-    std::string error;
-    writePfm(std::filesystem::path(dir) / (name + ".pfm"), image, error);
-    writePng(std::filesystem::path(dir) / (name + ".png"), image, 4.0f, error);
-}
+using test::dump;
 
 // The airlight target after render(), row 0 at the top (Image's convention; GL's row 0 is the bottom).
 Image readAirlight(const Es3LightVolumes& lv, int width, int height) {

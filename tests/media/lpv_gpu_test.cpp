@@ -26,6 +26,7 @@
 #include "tests/support/headless_gl45.h"
 #include "tests/support/image_compare.h"
 #include "tests/support/test_geometry.h"
+#include "tests/support/test_image_dump.h"
 
 namespace lw::media {
 namespace {
@@ -41,14 +42,7 @@ const uint32_t MediaPathSettingsDefaultEvents = reference::MediaPathSettings{}.m
 
 gl::EglContext* context() { return lw::test::headlessGl45(); }
 
-void dump(const Image& image, const std::string& name) {
-    const char* dir = std::getenv("LW_MEDIA_TEST_OUT");
-    if (!dir) return;
-    std::filesystem::create_directories(dir);
-    std::string error;
-    writePfm(std::filesystem::path(dir) / (name + ".pfm"), image, error);
-    writePng(std::filesystem::path(dir) / (name + ".png"), image, 4.0f, error);
-}
+using test::dump;
 
 // An empty cube of medium, `sizeMeters` on a side (the LPV covers the bounds; no geometry blocks).
 Scene mediumCube(float sizeMeters, const glm::vec3& absorption, const glm::vec3& scattering) {

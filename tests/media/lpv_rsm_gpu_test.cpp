@@ -25,6 +25,7 @@
 #include "tests/support/headless_gl45.h"
 #include "tests/support/image_compare.h"
 #include "tests/support/test_geometry.h"
+#include "tests/support/test_image_dump.h"
 
 namespace lw::media {
 namespace {
@@ -41,14 +42,7 @@ constexpr double kBand0Energy = 3.5449077018110318;
 
 gl::EglContext* context() { return lw::test::headlessGl45(); }
 
-void dump(const Image& image, const std::string& name) {
-    const char* dir = std::getenv("LW_MEDIA_TEST_OUT");
-    if (!dir) return;
-    std::filesystem::create_directories(dir);
-    std::string error;
-    writePfm(std::filesystem::path(dir) / (name + ".pfm"), image, error);
-    writePng(std::filesystem::path(dir) / (name + ".png"), image, 4.0f, error);
-}
+using test::dump;
 
 bool allFinite(const std::vector<glm::vec4>& v) {
     for (const glm::vec4& t : v)

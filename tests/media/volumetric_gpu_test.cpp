@@ -23,6 +23,7 @@
 #include "shared/scene.h"
 #include "tests/support/headless_gl45.h"
 #include "tests/support/image_compare.h"
+#include "tests/media/volumetric_test_render.h"
 
 namespace lw::media {
 namespace {
@@ -41,27 +42,11 @@ const Scene& fogScene() {
     return scene;
 }
 
-void dump(const Image& image, const std::string& name) {
-    const char* dir = std::getenv("LW_MEDIA_TEST_OUT");
-    if (!dir) return;
-    std::filesystem::create_directories(dir);
-    std::string error;
-    writePfm(std::filesystem::path(dir) / (name + ".pfm"), image, error);
-    writePng(std::filesystem::path(dir) / (name + ".png"), image, 4.0f, error);
-}
+using test::dump;
 
 Image render(VolumetricRenderer& r, const Scene& scene, const Camera& camera, VolumetricMethod method, int steps,
              const std::string& name) {
-    std::string error;
-    gl::RenderTarget target = gl::RenderTarget::create(kWidth, kHeight, true, error);
-    EXPECT_TRUE(target && target.isFloat()) << error;
-    const float zero[4] = {0, 0, 0, 0};
-    glClearNamedFramebufferfv(target.framebuffer(), GL_COLOR, 0, zero);
-    r.render(camera, scene.lightsAt(0.0), target.framebuffer(), kWidth, kHeight, method, steps);
-    EXPECT_EQ(glGetError(), GLenum(GL_NO_ERROR));
-    Image image = target.readLinear();
-    dump(image, name);
-    return image;
+    return test::renderVolumetric(r, scene, camera, method, steps, kWidth, kHeight, name);
 }
 
 // The unshadowed airlight of every volumetric spot light per pixel, on the CPU in double (shared/medium):
