@@ -7,6 +7,7 @@
 //   clustered_bench --scene <build>/scenes/atrium/atrium.gltf                 # 1920x1080, 1k..1M lights
 //   clustered_bench --scene ... --lights 1000,100000 --modes clustered,tiled --frames 9 --tile 32
 //   clustered_bench --scene ... --traversal thread          # one thread per cluster instead of 32 lanes
+//   clustered_bench --scene ... --5d --page-table            # 5D keys (--normal-grid cells a face), page table
 //   clustered_bench --scene ... --lighting-table --views 5 --lights 10000 --width 480 --height 270
 //       # lighting computations of exact, tiled, clustered 3D and 5D (--normal-grid) at --views views
 //       # along the scene's first camera path, and whether 5D pays on each (see printLightingTable)
@@ -56,6 +57,7 @@ struct Args {
     bool lightingTable = false;
     int views = 5;
     int normalGrid = 3;
+    bool fiveD = false;  // time the clustered modes with 5D keys (--normal-grid cells a face)
     bool pageTable = false;
 };
 
@@ -64,7 +66,7 @@ struct Args {
                  "clustered_bench: bad argument '%s'\n"
                  "usage: clustered_bench [--scene FILE.gltf] [--width W] [--height H] [--lights N,N,...]\n"
                  "                       [--modes clustered,clustered-forward,tiled,brute] [--brute-max N] [--frames F] [--tile PX]\n"
-                 "                       [--overlap K] [--seed S] [--traversal group|thread] [--page-table]\n"
+                 "                       [--overlap K] [--seed S] [--traversal group|thread] [--page-table] [--5d [--normal-grid N]]\n"
                  "                       [--lighting-table [--views V] [--normal-grid N]]\n",
                  bad.c_str());
     std::exit(2);
@@ -97,6 +99,7 @@ Args parse(int argc, char** argv) {
             a.groupTraversal = v == "group";
         } else if (s == "--lighting-table") a.lightingTable = true;
         else if (s == "--page-table") a.pageTable = true;
+        else if (s == "--5d") a.fiveD = true;
         else if (s == "--views") a.views = int(number(next(), 1, 1000));
         else if (s == "--normal-grid") a.normalGrid = int(number(next(), 1, 16));
         else if (s == "--brute-max") a.bruteMaxLights = uint32_t(number(next(), 0, 1e8));
@@ -234,6 +237,7 @@ int main(int argc, char** argv) {
     config.tilePx = args.tile;
     config.groupTraversal = args.groupTraversal;
     config.pageTable = args.pageTable;
+    if (args.fiveD) config.normalGrid = args.normalGrid;
     auto renderer = lw::gl45::ClusteredDeferredRenderer::create(scene, error, config);
     if (!renderer) {
         std::fprintf(stderr, "clustered_bench: %s\n", error.c_str());
@@ -241,9 +245,11 @@ int main(int argc, char** argv) {
     }
     lw::gl45::GpuFrameParams params;
     params.camera = scene.camera;
-    std::printf("# %s\n# scene %s (%zu triangles), %dx%d, tile %d px, %d timed frames (median), overlap %.1f, %s traversal\n",
+    std::printf("# %s\n# scene %s (%zu triangles), %dx%d, tile %d px, %d timed frames (median), overlap %.1f, %s traversal%s%s\n",
                 context->description().c_str(), scene.name.c_str(), scene.triangleCount(), args.width, args.height, args.tile,
-                args.frames, double(args.overlap), args.groupTraversal ? "group" : "thread");
+                args.frames, double(args.overlap), args.groupTraversal ? "group" : "thread",
+                args.fiveD ? (", 5D " + std::to_string(6 * args.normalGrid * args.normalGrid) + " normal cells").c_str() : "",
+                args.pageTable ? ", page table" : "");
 
     const char* passes[] = {"GBuffer", "LightBvh", "Keys", "Compact", "Bounds", "AssignCount", "AssignFill", "Shade", "Forward"};
     std::printf("%9s %-17s", "lights", "mode");
