@@ -64,6 +64,9 @@ std::unique_ptr<ClusteredRenderer> ClusteredRenderer::create(const Scene& scene,
     r->uf_.ambient = glGetUniformLocation(p, "uAmbient");
     r->uf_.exposure = glGetUniformLocation(p, "uExposure");
     r->uf_.displayOutput = glGetUniformLocation(p, "uDisplayOutput");
+    r->uf_.hasMedium = glGetUniformLocation(p, "uHasMedium");
+    r->uf_.extinction = glGetUniformLocation(p, "uExtinction");
+    r->uf_.airlight = glGetUniformLocation(p, "uAirlight");
     p = r->clustered_.handle();
     auto& u = r->uc_;
     u.clipFromWorld = glGetUniformLocation(p, "uClipFromWorld");
@@ -250,6 +253,38 @@ void ClusteredRenderer::setClusterUniforms(const ClusterGrid& grid, uint32_t glo
     glUniform1i(uc_.globalCount, static_cast<GLint>(globalCount));
 }
 
+// The light volumes' airlight target for this view (thesis §3.1, Paper II), rerendered only when the
+// camera, the viewport or the volumetric lights changed. Returns whether the frame composes a medium.
+bool ClusteredRenderer::updateAirlight(const Camera& cam, const glm::mat4& clipFromWorld, OutputMode output, int width, int height) {
+    const bool medium = lightVolumes_ && output == OutputMode::Radiance;
+    const bool volumetricStale = volumetricDirty_ || width != volumetricWidth_ || height != volumetricHeight_ ||
+                                 std::memcmp(&volumetricClipFromWorld_, &clipFromWorld, sizeof(glm::mat4)) != 0;
+    if (medium && volumetricStale) {
+        GLint previous = 0;
+        glGetIntegerv(GL_DRAW_FRAMEBUFFER_BINDING, &previous);
+        lightVolumes_->render(cam, volumetricLights_, mesh_, width, height, &timer_);
+        glBindFramebuffer(GL_FRAMEBUFFER, static_cast<GLuint>(previous));
+        glViewport(0, 0, width, height);
+        glEnable(GL_DEPTH_TEST);
+        glDepthFunc(GL_LESS);
+        volumetricDirty_ = false;
+        volumetricClipFromWorld_ = clipFromWorld;
+        volumetricWidth_ = width;
+        volumetricHeight_ = height;
+    }
+    return medium;
+}
+
+// L = L_d exp(-beta t) + L_a in the shader that is about to draw (clustered.frag, forward.frag).
+void ClusteredRenderer::bindMedium(bool medium, GLint hasMedium, GLint extinction, GLint airlight) {
+    glUniform1i(hasMedium, medium ? 1 : 0);
+    if (!medium) return;
+    glUniform3fv(extinction, 1, glm::value_ptr(lightVolumes_->extinction()));
+    glActiveTexture(GL_TEXTURE3);
+    glBindTexture(GL_TEXTURE_2D, lightVolumes_->airlightTexture());
+    glUniform1i(airlight, 3);
+}
+
 void ClusteredRenderer::render(const FrameParams& params, ShadingMode mode, OutputMode output, int width, int height) {
     const Camera& cam = params.camera;
     const glm::mat4 viewFromWorld = cam.viewFromWorld();
@@ -262,8 +297,9 @@ void ClusteredRenderer::render(const FrameParams& params, ShadingMode mode, Outp
     glDepthFunc(GL_LESS);
     glDisable(GL_CULL_FACE);  // surfaces are two-sided, as in the light transport
 
-    // Brute force shading its own image: the lead's forward.frag, untouched.
+    // Brute force shading its own image: every light at every fragment (forward.frag).
     if (mode == ShadingMode::Brute && output == OutputMode::Radiance) {
+        const bool medium = updateAirlight(cam, clipFromWorld, output, width, height);
         timer_.begin("Forward");
         glClearColor(0.0f, 0.0f, 0.0f, 1.0f);
         glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
@@ -277,7 +313,10 @@ void ClusteredRenderer::render(const FrameParams& params, ShadingMode mode, Outp
         glActiveTexture(GL_TEXTURE0);
         glBindTexture(GL_TEXTURE_2D, lightTexture_.handle());
         glUniform1i(uf_.lights, 0);
+        bindMedium(medium, uf_.hasMedium, uf_.extinction, uf_.airlight);
         drawGeometry();
+        if (medium) lightVolumes_->drawBackground(params.displayOutput, params.exposure);
+        glActiveTexture(GL_TEXTURE0);
         timer_.end();
         timer_.endFrame();
         stats_.clusters = 0;
@@ -342,23 +381,7 @@ void ClusteredRenderer::render(const FrameParams& params, ShadingMode mode, Outp
     stats_.clusterGpuBytes = textures_.gpuBytes();
     stats_.lightGpuBytes = lightTexture_.gpuBytes();
 
-    const bool medium = lightVolumes_ && output == OutputMode::Radiance;
-    const bool volumetricStale = volumetricDirty_ || width != volumetricWidth_ || height != volumetricHeight_ ||
-                                 std::memcmp(&volumetricClipFromWorld_, &clipFromWorld, sizeof(glm::mat4)) != 0;
-    if (medium && volumetricStale) {
-        GLint previous = 0;
-        glGetIntegerv(GL_DRAW_FRAMEBUFFER_BINDING, &previous);
-        lightVolumes_->render(cam, volumetricLights_, mesh_, width, height, &timer_);
-        glBindFramebuffer(GL_FRAMEBUFFER, static_cast<GLuint>(previous));
-        glViewport(0, 0, width, height);
-        glEnable(GL_DEPTH_TEST);
-        glDepthFunc(GL_LESS);
-        volumetricDirty_ = false;
-        volumetricClipFromWorld_ = clipFromWorld;
-        volumetricWidth_ = width;
-        volumetricHeight_ = height;
-    }
-
+    const bool medium = updateAirlight(cam, clipFromWorld, output, width, height);
     timer_.begin("Forward");
     glClearColor(0.0f, 0.0f, 0.0f, 1.0f);
     glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
@@ -381,13 +404,7 @@ void ClusteredRenderer::render(const FrameParams& params, ShadingMode mode, Outp
     glActiveTexture(GL_TEXTURE2);
     glBindTexture(GL_TEXTURE_2D, textures_.indices());
     glUniform1i(uc_.indices, 2);
-    glUniform1i(uc_.hasMedium, medium ? 1 : 0);
-    if (medium) {
-        glUniform3fv(uc_.extinction, 1, glm::value_ptr(lightVolumes_->extinction()));
-        glActiveTexture(GL_TEXTURE3);
-        glBindTexture(GL_TEXTURE_2D, lightVolumes_->airlightTexture());
-        glUniform1i(uc_.airlight, 3);
-    }
+    bindMedium(medium, uc_.hasMedium, uc_.extinction, uc_.airlight);
     drawGeometry();
     if (medium) lightVolumes_->drawBackground(params.displayOutput, params.exposure);
     glActiveTexture(GL_TEXTURE0);

@@ -85,6 +85,8 @@ public:
     const Es3LightVolumes* lightVolumes() const { return lightVolumes_.get(); }
 
 private:
+    bool updateAirlight(const Camera& cam, const glm::mat4& clipFromWorld, OutputMode output, int width, int height);
+    void bindMedium(bool medium, GLint hasMedium, GLint extinction, GLint airlight);
     ClusteredRenderer() = default;
     void drawGeometry() const;
     void depthPrepass(const FrameParams& params, const glm::mat4& clipFromWorld, const glm::mat4& viewFromWorld, int width, int height);
@@ -134,6 +136,7 @@ private:
 
     struct ForwardUniforms {
         GLint clipFromWorld = -1, lights = -1, lightCount = -1, cameraPosition = -1, ambient = -1, exposure = -1, displayOutput = -1;
+        GLint hasMedium = -1, extinction = -1, airlight = -1;
     } uf_;
     struct ClusteredUniforms {
         GLint clipFromWorld = -1, viewFromWorld = -1, lights = -1, ranges = -1, indices = -1, globalCount = -1, cascadeCount = -1;

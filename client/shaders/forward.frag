@@ -21,6 +21,10 @@ uniform vec3 uCameraPosition;
 uniform vec3 uAmbient;        // fallback term while no server lights are known
 uniform float uExposure;
 uniform bool uDisplayOutput;  // true: the target is 8-bit, so tone-map here
+// Participating medium, as in clustered.frag: L = L_d exp(-beta t) + L_a before tone mapping.
+uniform bool uHasMedium;
+uniform vec3 uExtinction;  // beta [1/m]
+uniform sampler2D uAirlight;
 
 in vec3 vWorldPosition;
 in vec3 vNormal;
@@ -74,5 +78,8 @@ void main() {
     vec3 e = vec3(0.0);
     for (int i = 0; i < uLightCount; ++i) e += irradiance(i, vWorldPosition, n);
     vec3 radiance = vAlbedo * (e / kPi + uAmbient);
+    if (uHasMedium)
+        radiance = radiance * exp(-uExtinction * length(vWorldPosition - uCameraPosition)) +
+                   texelFetch(uAirlight, ivec2(gl_FragCoord.xy), 0).rgb;
     fragColor = vec4(uDisplayOutput ? toneMap(radiance) : radiance, 1.0);
 }

@@ -339,6 +339,13 @@ TEST_F(Es3LightVolumesGpu, ComposeAttenuatesSurfacesAndAddsAirlight) {
     EXPECT_LT(err, 0.01);
     EXPECT_GT(relativeL1(composed, surface), 0.05);  // the medium shows
 
+    // Brute force composes the same medium (forward.frag): every mode shows the same frame.
+    target.bind();
+    withMedium->render(params, ShadingMode::Brute, OutputMode::Radiance, kWidth, kHeight);
+    const double bruteErr = relativeL1(target.readLinear(), composed);
+    std::printf("fog %dx%d: brute force vs clustered, both with the medium %.2e\n", kWidth, kHeight, bruteErr);
+    EXPECT_LT(bruteErr, 1e-4);
+
     // Nothing changed: the next frame reuses the airlight; a moved light renders it again.
     auto ranVolumetrics = [&] {
         target.bind();
