@@ -28,6 +28,8 @@ find_package(fmt REQUIRED)
 find_package(CLI11 REQUIRED)
 pkg_check_modules(GLES REQUIRED IMPORTED_TARGET glesv2)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
+# The gl45 path's fallback context where EGL has none (client/gl/osmesa_context.h).
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 
 # Warnings for the project's own targets only (third-party headers are included as SYSTEM).
 add_library(lightwire_warnings INTERFACE)

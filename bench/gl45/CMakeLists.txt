@@ -8,3 +8,7 @@ target_link_libraries(gl45_primitives_bench PRIVATE lightwire_gl45 lightwire_war
 # lights (default scene path: scenes/atrium/atrium.gltf under the build tree, from lightwire-scenes).
 add_executable(clustered_bench clustered_bench.cpp)
 target_link_libraries(clustered_bench PRIVATE lightwire_gl45 lightwire_shared lightwire_warnings)
+# The same on the OSMesa fallback context, for hosts where EGL gives no GL 4.5 context.
+add_executable(clustered_bench_osmesa clustered_bench.cpp)
+target_compile_definitions(clustered_bench_osmesa PRIVATE LW_GL_OSMESA)
+target_link_libraries(clustered_bench_osmesa PRIVATE lightwire_gl45_osmesa lightwire_warnings)

@@ -33,7 +33,7 @@
 #include <string>
 #include <vector>
 
-#include "client/gl/egl_context.h"
+#include "client/gl45/gl45_context.h"
 #include "client/gl45/clustered_deferred.h"
 #include "shared/scene.h"
 
@@ -159,7 +159,7 @@ double mib(size_t bytes) { return double(bytes) / (1024.0 * 1024.0); }
 // active clusters, so more traversal and list work; "net" counts its shading saved minus the extra
 // traversal tests (one sphere/box test ~ one light evaluation, both a few dozen flops), and 5D pays on
 // a view where net > 0.
-int printLightingTable(const Args& args, const lw::Scene& scene, lw::gl::EglContext& context) {
+int printLightingTable(const Args& args, const lw::Scene& scene, lw::gl45::Gl45Context& context) {
     if (scene.cameraPaths.empty()) {
         std::fprintf(stderr, "clustered_bench: --lighting-table needs a scene with a camera path (sidecar cameraPaths)\n");
         return 1;
@@ -227,7 +227,7 @@ int main(int argc, char** argv) {
         return 1;
     }
     std::string error;
-    auto context = lw::gl::EglContext::createHeadless(lw::gl::Api::Gl45Core, error);
+    auto context = lw::gl45::createGl45Context(error);
     if (!context) {
         std::fprintf(stderr, "clustered_bench: no GL 4.5 core context: %s\n", error.c_str());
         return 1;

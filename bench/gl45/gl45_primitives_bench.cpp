@@ -18,7 +18,7 @@
 #include <string>
 #include <vector>
 
-#include "client/gl/egl_context.h"
+#include "client/gl45/gl45_context.h"
 #include "client/gl45/gpu_primitives.h"
 
 namespace {
@@ -126,7 +126,7 @@ void row(const char* op, size_t n, double ms, double bytes, size_t temp) {
 int main(int argc, char** argv) {
     const Args args = parse(argc, argv);
     std::string error;
-    auto ctx = lw::gl::EglContext::createHeadless(lw::gl::Api::Gl45Core, error);
+    auto ctx = lw::gl45::createGl45Context(error);
     if (!ctx) {
         std::fprintf(stderr, "gl45_primitives_bench: no headless GL 4.5 context: %s\n", error.c_str());
         return 1;

@@ -344,4 +344,6 @@ std::string EglContext::description() const {
 
 bool EglContext::hasExtension(const char* name) const { return extensions_.find(std::string_view(name)) != extensions_.end(); }
 
+void* procAddress(const char* name) { return reinterpret_cast<void*>(eglGetProcAddress(name)); }
+
 }  // namespace lw::gl

@@ -9,9 +9,13 @@
 #define GL_GLEXT_PROTOTYPES 1
 #endif
 #include <GL/glcorearb.h>
+// The ES headers' name for the calling convention, so code shared by both builds can use one.
+#ifndef GL_APIENTRY
+#define GL_APIENTRY APIENTRY
+#endif
 #else
 #include <GLES3/gl3.h>
 // gl2ext.h only gives enums and function-pointer types here (no GL_GLEXT_PROTOTYPES): libGLESv2 does not
-// export extension entry points, they come from eglGetProcAddress.
+// export extension entry points, they come from gl::procAddress (gl_caps.h).
 #include <GLES2/gl2ext.h>
 #endif

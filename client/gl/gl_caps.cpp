@@ -1,7 +1,5 @@
 #include "client/gl/gl_caps.h"
 
-#include <EGL/egl.h>
-
 #include <cstring>
 #include <string_view>
 
@@ -85,7 +83,7 @@ void GL_APIENTRY onDebugMessage(GLenum source, GLenum type, GLuint id, GLenum se
 bool installDebugOutput() {
     const bool es = currentIsEs();
     // libGLESv2 exports no extension entry points, and glDebugMessageCallback is 4.3/3.2 core: take both
-    // from EGL so one code path serves ES and desktop contexts.
+    // from the context's platform (procAddress) so one code path serves ES and desktop contexts.
     const char* entry = nullptr;
     if (es) {
         if (currentVersion() >= 32) {
@@ -97,7 +95,7 @@ bool installDebugOutput() {
         entry = "glDebugMessageCallback";
     }
     if (entry == nullptr) return false;
-    auto fn = reinterpret_cast<DebugMessageCallbackFn>(eglGetProcAddress(entry));
+    auto fn = reinterpret_cast<DebugMessageCallbackFn>(procAddress(entry));
     if (fn == nullptr) return false;
     fn(&onDebugMessage, nullptr);
     glEnable(kDebugOutput);

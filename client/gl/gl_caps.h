@@ -8,6 +8,9 @@
 namespace lw::gl {
 
 // True for an OpenGL ES context, false for desktop GL (from the GL_VERSION prefix "OpenGL ES").
+// A GL entry point the link does not export (ES extensions, debug output), from the platform that made
+// the context: eglGetProcAddress (egl_context.cpp) or OSMesaGetProcAddress (osmesa_context.cpp).
+void* procAddress(const char* name);
 bool currentIsEs();
 // (major, minor) of the current context, e.g. 3.2 for Mesa's answer to an ES 3.0 request.
 int currentVersion();  // major * 10 + minor

@@ -1,7 +1,5 @@
 #include "client/gl/timer.h"
 
-#include <EGL/egl.h>
-
 #include <fmt/format.h>
 
 #include "client/gl/gl_caps.h"
@@ -31,7 +29,7 @@ PassTimer::PassTimer() {
     if (entry != nullptr) {
         // GLuint64 is unsigned 64-bit in both header sets; the typedef is not shared, so spell it out.
         static_assert(sizeof(unsigned long long) == 8);
-        getQueryObjectUi64_ = reinterpret_cast<GetQueryObjectUi64>(eglGetProcAddress(entry));
+        getQueryObjectUi64_ = reinterpret_cast<GetQueryObjectUi64>(procAddress(entry));
     }
     gpuAvailable_ = getQueryObjectUi64_ != nullptr;
     if (!gpuAvailable_) lw::log::info("GL: no timer queries on this context, pass timings are CPU only");

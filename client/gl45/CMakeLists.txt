@@ -27,3 +27,21 @@ target_link_libraries(lightwire_gl45 PUBLIC lightwire_gl OpenGL::OpenGL PRIVATE 
 lightwire_embed_shaders(TARGET lightwire_gl45
   OUTPUT_HEADER ${CMAKE_BINARY_DIR}/generated/client/gl45/gl45_shaders_embedded.h
   SOURCES ${LIGHTWIRE_GL45_SHADERS})
+
+# The same path on OSMesa, for hosts where EGL gives no GL 4.5 context: its own library, because
+# libOSMesa exports the gl* functions itself and must be the only GL library linked
+# (client/gl/osmesa_context.h). The platform layer's context-independent files are compiled again here
+# with desktop headers; the shaders come from lightwire_gl45's generated header.
+add_library(lightwire_gl45_osmesa STATIC
+  gpu_primitives.cpp
+  clustered_deferred.cpp
+  ../gl/osmesa_context.cpp
+  ../gl/osmesa_entry_points.cpp
+  ../gl/gl_caps.cpp
+  ../gl/shader.cpp
+  ../gl/timer.cpp
+)
+target_compile_definitions(lightwire_gl45_osmesa PUBLIC LW_GL_DESKTOP LW_GL_OSMESA)
+target_include_directories(lightwire_gl45_osmesa PRIVATE ${CMAKE_BINARY_DIR}/generated/client/gl45)
+add_dependencies(lightwire_gl45_osmesa lightwire_gl45)
+target_link_libraries(lightwire_gl45_osmesa PUBLIC lightwire_shared PkgConfig::OSMESA fmt::fmt PRIVATE lightwire_warnings)

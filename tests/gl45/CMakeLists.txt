@@ -5,12 +5,23 @@ add_executable(gl45_primitives_test gpu_primitives_test.cpp)
 target_link_libraries(gl45_primitives_test PRIVATE lightwire_gl45 GTest::gtest GTest::gtest_main lightwire_warnings)
 gtest_discover_tests(gl45_primitives_test PROPERTIES LABELS gpu TIMEOUT 300 DISCOVERY_TIMEOUT 60)
 
+# The primitives again on the OSMesa fallback context (no EGL linked); test names get an Osmesa prefix.
+add_executable(gl45_primitives_osmesa_test gpu_primitives_test.cpp)
+target_compile_definitions(gl45_primitives_osmesa_test PRIVATE LW_GL_OSMESA)
+target_link_libraries(gl45_primitives_osmesa_test PRIVATE lightwire_gl45_osmesa GTest::gtest GTest::gtest_main lightwire_warnings)
+gtest_discover_tests(gl45_primitives_osmesa_test TEST_PREFIX Osmesa. PROPERTIES LABELS gpu TIMEOUT 300 DISCOVERY_TIMEOUT 60)
+
 lightwire_validate_shaders(TEST_NAME gl45_shaders_validate SOURCES ${LIGHTWIRE_GL45_SHADERS})
 
 # The gl45 clustered deferred path against CPU references at CI size (128x96, a few thousand lights).
 add_executable(gl45_clustered_deferred_test clustered_deferred_test.cpp)
 target_link_libraries(gl45_clustered_deferred_test PRIVATE lightwire_gl45 lightwire_shared GTest::gtest GTest::gtest_main lightwire_warnings)
 gtest_discover_tests(gl45_clustered_deferred_test PROPERTIES LABELS gpu TIMEOUT 120 DISCOVERY_TIMEOUT 60)
+
+add_executable(gl45_clustered_deferred_osmesa_test clustered_deferred_test.cpp)
+target_compile_definitions(gl45_clustered_deferred_osmesa_test PRIVATE LW_GL_OSMESA)
+target_link_libraries(gl45_clustered_deferred_osmesa_test PRIVATE lightwire_gl45_osmesa GTest::gtest GTest::gtest_main lightwire_warnings)
+gtest_discover_tests(gl45_clustered_deferred_osmesa_test TEST_PREFIX Osmesa. PROPERTIES LABELS gpu TIMEOUT 120 DISCOVERY_TIMEOUT 60)
 
 # The gl45 path against the ES 3.0 client's renderers on the same scene (two contexts in one process).
 add_executable(gl45_es3_agreement_test es3_agreement_test.cpp)

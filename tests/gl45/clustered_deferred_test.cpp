@@ -26,7 +26,6 @@
 #include <string>
 #include <vector>
 
-#include "client/gl/egl_context.h"
 #include "client/gl45/clustered_deferred.h"
 #include "shared/cluster.h"
 #include "tests/gl45/test_scene.h"
@@ -38,7 +37,7 @@ namespace {
 constexpr int kWidth = 128;
 constexpr int kHeight = 96;
 
-gl::EglContext* context() { return lw::test::headlessGl45(); }
+lw::test::HeadlessGl45Context* context() { return lw::test::headlessGl45(); }
 
 using test::randomLights;
 using test::testScene;

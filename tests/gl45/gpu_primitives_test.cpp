@@ -13,7 +13,6 @@
 #include <string>
 #include <vector>
 
-#include "client/gl/egl_context.h"
 #include "client/gl45/gpu_primitives.h"
 #include "tests/support/headless_gl45.h"
 
@@ -22,7 +21,7 @@ namespace {
 
 using gl::Buffer;
 
-gl::EglContext* context() { return lw::test::headlessGl45(); }
+lw::test::HeadlessGl45Context* context() { return lw::test::headlessGl45(); }
 
 Buffer upload(const std::vector<uint32_t>& data, size_t minElements = 0) {
     const size_t count = std::max({data.size(), minElements, size_t(1)});
