@@ -58,27 +58,6 @@ Image analyticImageWithPhase(const Scene& scene, const Camera& camera) {
     return image;
 }
 
-// volumetric_gpu_test.cpp's open spot light (nothing occludes it), with phase g.
-Scene openSpotScene(float g) {
-    Scene s;
-    s.name = "open-spot-hg";
-    SceneLight sl;
-    sl.name = "spot";
-    sl.castsVolumetricShadows = true;
-    sl.light.type = LightType::Spot;
-    sl.light.position = {0.0f, 4.0f, 0.0f};
-    sl.light.direction = glm::normalize(glm::vec3(0.2f, -1.0f, 0.1f));
-    sl.light.intensity = glm::vec3(50.0f, 40.0f, 30.0f);
-    sl.light.rangeMeters = 8.0f;
-    sl.light.cosOuter = std::cos(0.4f);
-    sl.light.cosInner = std::cos(0.35f);
-    s.lights.push_back(sl);
-    s.medium = Medium{glm::vec3(0.025f), glm::vec3(0.075f), g};
-    s.camera.position = {5.0f, 1.5f, 6.0f};
-    s.camera.target = {0.0f, 2.0f, 0.0f};
-    s.camera.yfovRadians = 0.9f;
-    return s;
-}
 
 class PhaseGpu : public ::testing::Test {
 protected:
@@ -90,7 +69,7 @@ protected:
 TEST_F(PhaseGpu, RayMarchMatchesPhaseWeightedAirlight) {
     // g = 0.6 from the side of the beam (phase well below isotropic) and from below, looking up the
     // beam into the light (phase near its forward peak).
-    const Scene scene = openSpotScene(0.6f);
+    const Scene scene = test::openSpotScene(glm::vec3(0.1f), 0.6f);
     Camera below = scene.camera;
     below.position = {1.5f, -1.0f, 1.2f};
     // Aimed beside the light, so that no pixel centre passes within millimetres of it (the clamped

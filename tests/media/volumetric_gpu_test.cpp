@@ -68,28 +68,6 @@ Image analyticImage(const Scene& scene, const Camera& camera) {
     return image;
 }
 
-// A spot light in a medium and nothing else: nothing occludes it, so the light volume must equal the
-// analytic airlight of its cone.
-Scene openSpotScene(const glm::vec3& beta = glm::vec3(0.1f)) {
-    Scene s;
-    s.name = "open-spot";
-    SceneLight sl;
-    sl.name = "spot";
-    sl.castsVolumetricShadows = true;
-    sl.light.type = LightType::Spot;
-    sl.light.position = {0.0f, 4.0f, 0.0f};
-    sl.light.direction = glm::normalize(glm::vec3(0.2f, -1.0f, 0.1f));
-    sl.light.intensity = glm::vec3(50.0f, 40.0f, 30.0f);
-    sl.light.rangeMeters = 8.0f;
-    sl.light.cosOuter = std::cos(0.4f);
-    sl.light.cosInner = std::cos(0.35f);
-    s.lights.push_back(sl);
-    s.medium = Medium{beta * 0.25f, beta * 0.75f, 0.0f};
-    s.camera.position = {5.0f, 1.5f, 6.0f};
-    s.camera.target = {0.0f, 2.0f, 0.0f};
-    s.camera.yfovRadians = 0.9f;
-    return s;
-}
 
 class VolumetricGpu : public ::testing::Test {
 protected:
@@ -135,7 +113,7 @@ TEST_F(VolumetricGpu, OnlyMarkedSpotLightsGetShadowMaps) {
     // The scene decides per light (DESIGN.md): an unmarked spot costs nothing here, a marked point light
     // gets no light volume (one shadow-map frustum cannot hold it; create() warns), and each marked spot
     // adds exactly its shadow map (R32F + 32-bit depth) to the GPU memory.
-    Scene scene = openSpotScene();
+    Scene scene = test::openSpotScene();
     SceneLight unmarked = scene.lights[0];
     unmarked.name = "unmarked-spot";
     unmarked.castsVolumetricShadows = false;
@@ -164,7 +142,7 @@ TEST_F(VolumetricGpu, OnlyMarkedSpotLightsGetShadowMaps) {
 }
 
 TEST_F(VolumetricGpu, NoOccludersLightVolumeEqualsAnalyticAirlight) {
-    const Scene scene = openSpotScene();
+    const Scene scene = test::openSpotScene();
     VolumetricSettings settings;
     settings.shadowMapSize = 128;
     std::string error;
@@ -184,7 +162,7 @@ TEST_F(VolumetricGpu, NoOccludersLightVolumeEqualsAnalyticAirlight) {
 TEST_F(VolumetricGpu, NoOccludersAcrossOpticalThickness) {
     // From a nearly clear medium to a dense one (optical thickness over the 8 m range 8e-6 ... 80).
     for (float beta : {1e-6f, 1e-2f, 1.0f, 10.0f}) {
-        const Scene scene = openSpotScene(glm::vec3(beta));
+        const Scene scene = test::openSpotScene(glm::vec3(beta));
         VolumetricSettings settings;
         settings.shadowMapSize = 64;
         std::string error;
@@ -198,7 +176,7 @@ TEST_F(VolumetricGpu, NoOccludersAcrossOpticalThickness) {
 }
 
 TEST_F(VolumetricGpu, EyeInsideTheLitVolume) {
-    Scene scene = openSpotScene();
+    Scene scene = test::openSpotScene();
     Camera camera = scene.camera;
     camera.position = scene.lights[0].light.position + 3.0f * scene.lights[0].light.direction;
     camera.target = camera.position + glm::vec3(1.0f, 0.3f, -0.5f);
