@@ -13,7 +13,9 @@ namespace lw {
 
 bool clusterSimdSupported() {
 #if LW_CLUSTER_AVX2
-    // libgcc's check covers the OS side too (XGETBV: the AVX state is saved on context switches).
+    // libgcc's check covers the OS side too (XGETBV: the AVX state is saved on context switches). The
+    // first call runs in a static initialiser, possibly before libgcc's own: initialise it here.
+    __builtin_cpu_init();
     return __builtin_cpu_supports("avx2");
 #else
     return false;
