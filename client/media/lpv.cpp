@@ -417,22 +417,6 @@ void LightPropagationVolume::update(const VolumetricRenderer& volumes) {
     propagate(settings_.iterations);
 }
 
-namespace {
-
-// The passes that add their light to the target's (surface indirect, medium scattering): full
-// viewport, every fragment (they clip against the scene distance themselves), additive blending.
-void beginAdditivePass(GLuint targetFramebuffer, int width, int height) {
-    glBindFramebuffer(GL_FRAMEBUFFER, targetFramebuffer);
-    glViewport(0, 0, width, height);
-    glDisable(GL_DEPTH_TEST);
-    glDisable(GL_CULL_FACE);
-    glEnable(GL_BLEND);
-    glBlendEquation(GL_FUNC_ADD);
-    glBlendFunc(GL_ONE, GL_ONE);
-}
-
-}  // namespace
-
 void LightPropagationVolume::renderSurfaceIndirect(const VolumetricRenderer& volumes, const Camera& camera,
                                                    GLuint targetFramebuffer, int width, int height) {
     beginAdditivePass(targetFramebuffer, width, height);

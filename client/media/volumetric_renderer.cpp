@@ -217,9 +217,8 @@ void VolumetricRenderer::setLightUniforms(GLuint p, const Volume& v) const {
     glProgramUniform1f(p, loc(p, "uShadowBias"), settings_.shadowBias);
 }
 
-namespace {
-void additiveState(GLuint fbo, int width, int height) {
-    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+void beginAdditivePass(GLuint targetFramebuffer, int width, int height) {
+    glBindFramebuffer(GL_FRAMEBUFFER, targetFramebuffer);
     glViewport(0, 0, width, height);
     glDisable(GL_DEPTH_TEST);
     glDisable(GL_CULL_FACE);
@@ -227,10 +226,9 @@ void additiveState(GLuint fbo, int width, int height) {
     glBlendEquation(GL_FUNC_ADD);
     glBlendFunc(GL_ONE, GL_ONE);
 }
-}  // namespace
 
 void VolumetricRenderer::renderLightVolumes(const Camera& camera, GLuint targetFramebuffer, int width, int height) {
-    additiveState(targetFramebuffer, width, height);
+    beginAdditivePass(targetFramebuffer, width, height);
     // No near/far clipping: a boundary between the eye and the near plane (eye just inside or outside
     // the lit volume) must still produce its fragment; clamping only changes window depth, unused here.
     glEnable(GL_DEPTH_CLAMP);
@@ -259,7 +257,7 @@ void VolumetricRenderer::renderLightVolumes(const Camera& camera, GLuint targetF
 }
 
 void VolumetricRenderer::renderRayMarch(const Camera& camera, GLuint targetFramebuffer, int width, int height, int steps) {
-    additiveState(targetFramebuffer, width, height);
+    beginAdditivePass(targetFramebuffer, width, height);
     const GLuint p = rayMarchProgram_.handle();
     glUseProgram(p);
     const glm::mat4 clip = camera.clipFromView(float(width) / float(height)) * camera.viewFromWorld();

@@ -56,6 +56,11 @@ struct VolumetricSettings {
     float shadowBias = 0.0005f;
 };
 
+// GL state of the passes that add their light to a target (light volumes, ray marching, the LPV's
+// gather and surface indirect): full viewport, no depth test or culling (they clip against the scene
+// distance themselves, and a light volume's back faces count), additive blending.
+void beginAdditivePass(GLuint targetFramebuffer, int width, int height);
+
 class VolumetricRenderer {
 public:
     // Null with `error` empty when the scene has no medium or no light casts volumetric shadows (nothing

@@ -13,6 +13,7 @@
 #include "server/reference/media_single_scattering.h"
 #include "shared/medium.h"
 #include "shared/scene.h"
+#include "tests/media/path_estimate.h"
 #include "tests/support/test_geometry.h"
 
 namespace lw::reference {
@@ -87,23 +88,8 @@ TEST(MediaReferencePhase, IsotropicReferenceUnchanged) {
     EXPECT_LT(relDiff(ref, airlightSpotUnshadowed(*scene.medium, lights[0], kEye, kDir, 0.0, tPlate)), 2e-5);
 }
 
-struct Estimate {
-    glm::dvec3 mean{0.0}, standardError{0.0};
-};
-Estimate estimate(const Scene& scene, const EmbreeScene& embree, const glm::dvec3& eye, const glm::dvec3& dir,
-                  const MediaPathSettings& settings, int n) {
-    const auto lights = scene.lightsAt(0.0);
-    glm::dvec3 s(0.0), s2(0.0);
-    for (int i = 0; i < n; ++i) {
-        const glm::dvec3 v = mediaPathSample(scene, embree, lights, eye, dir, settings, uint64_t(i) + 1);
-        s += v;
-        s2 += v * v;
-    }
-    Estimate e;
-    e.mean = s / double(n);
-    e.standardError = glm::sqrt(glm::max(s2 / double(n) - e.mean * e.mean, glm::dvec3(0.0)) / double(n));
-    return e;
-}
+using test::Estimate;
+using test::estimate;
 
 TEST(MediaPathTracerPhase, OneScatterEventIsTheSingleScatteringReference) {
     // g = 0.6 (forward) on two rays: the slanted one through the plate's shadow edge (phase on both

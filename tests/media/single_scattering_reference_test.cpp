@@ -12,6 +12,7 @@
 #include "server/reference/media_single_scattering.h"
 #include "shared/medium.h"
 #include "shared/scene.h"
+#include "tests/media/path_estimate.h"
 #include "tests/support/test_geometry.h"
 
 namespace lw::reference {
@@ -115,24 +116,8 @@ TEST(MediaReference, ThinBlockerConvergesWithStrata) {
     EXPECT_LT(relDiff(fine2, fine), 1e-6);
 }
 
-// Mean and standard error of `n` path samples along one ray.
-struct Estimate {
-    glm::dvec3 mean{0.0}, standardError{0.0};
-};
-Estimate estimate(const Scene& scene, const EmbreeScene& embree, const glm::dvec3& eye, const glm::dvec3& dir,
-                  const MediaPathSettings& settings, int n) {
-    const auto lights = scene.lightsAt(0.0);
-    glm::dvec3 s(0.0), s2(0.0);
-    for (int i = 0; i < n; ++i) {
-        const glm::dvec3 v = mediaPathSample(scene, embree, lights, eye, dir, settings, uint64_t(i) + 1);
-        s += v;
-        s2 += v * v;
-    }
-    Estimate e;
-    e.mean = s / double(n);
-    e.standardError = glm::sqrt(glm::max(s2 / double(n) - e.mean * e.mean, glm::dvec3(0.0)) / double(n));
-    return e;
-}
+using test::Estimate;
+using test::estimate;
 
 TEST(MediaPathTracer, OneScatterEventIsTheClosedFormSingleScattering) {
     // The path tracer's single scattering, a Monte Carlo estimate, against the closed form with the
