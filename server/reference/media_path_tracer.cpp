@@ -123,7 +123,7 @@ glm::dvec3 mediaPathSample(const Scene& scene, const EmbreeScene& embree, const 
         // Reaching the surface: probability sum_c T_c(tSurf) / 3 of flying past it.
         const glm::dvec3 transmittance = glm::exp(-beta * tSurf);
         const double pPast = (transmittance.x + transmittance.y + transmittance.z) / 3.0;
-        if (inMediumOnly || !settings.surfaceBounces || !(pPast > 0.0)) break;
+        if (inMediumOnly || settings.surfaces == SurfacePaths::None || !(pPast > 0.0)) break;
         throughput *= transmittance / pPast;
         const glm::dvec3 albedo(scene.materials.empty() ? glm::vec3(0.0f) : scene.materials[std::min<size_t>(hit.material, scene.materials.size() - 1)].albedo);
         const glm::dvec3 n(hit.normal);
@@ -135,6 +135,9 @@ glm::dvec3 mediaPathSample(const Scene& scene, const EmbreeScene& embree, const 
             const double cosTheta = glm::dot(n, toLight);
             if (cosTheta > 0.0) sum += throughput * albedo / std::numbers::pi * cosTheta * e;
         }
+        // The prefix up to here is the same random sequence for every setting, so per sample
+        // None <= DirectOnly <= All (tests/media/media_surface_paths_test.cpp).
+        if (settings.surfaces == SurfacePaths::DirectOnly) break;
         throughput *= albedo;  // cosine sampling: (albedo / pi) cos / (cos / pi)
         const double q = std::min(0.95, std::max({throughput.x, throughput.y, throughput.z}));
         if (!(q > 0.0) || rng.uniform() >= q) break;

@@ -28,12 +28,20 @@
 
 namespace lw::reference {
 
+// Which surface vertices a path may have between its medium events.
+enum class SurfacePaths : uint8_t {
+    None,        // surfaces end paths: light scattered in the medium only (an LPV seeded by single scattering)
+    DirectOnly,  // a surface takes the light arriving straight from the spot and ends the path: one diffuse
+                 // bounce of direct light, what a reflective shadow map seeds an LPV with (thesis §3.2)
+    All,         // any number of diffuse bounces, of any light
+};
+
 struct MediaPathSettings {
     int width = 160;
     int height = 120;
     uint32_t samplesPerPixel = 64;
     uint32_t maxScatterEvents = 64;  // medium vertices per path; 1 = single scattering
-    bool surfaceBounces = true;      // light that reflects off diffuse surfaces between medium events
+    SurfacePaths surfaces = SurfacePaths::All;
     uint64_t seed = 1;
 };
 

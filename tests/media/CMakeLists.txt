@@ -29,6 +29,11 @@ gtest_discover_tests(media_lpv_rsm_gpu_test PROPERTIES LABELS gpu TIMEOUT 120 DI
 # The Henyey-Greenstein phase (issue 7: "isotropic phase, optionally Henyey-Greenstein"): its
 # normalisation, sampling and phase-weighted airlight (CPU), the references with it (CPU, Embree), and
 # the ray-marching baseline against them (GPU).
+# What the RSM seed carries, as the path tracer counts it: surfaces lit directly, one bounce.
+add_executable(media_surface_paths_test surface_paths_test.cpp)
+target_link_libraries(media_surface_paths_test PRIVATE lightwire_media_reference GTest::gtest_main lightwire_warnings)
+gtest_discover_tests(media_surface_paths_test)
+
 add_executable(media_phase_test phase_function_test.cpp)
 target_link_libraries(media_phase_test PRIVATE lightwire_shared GTest::gtest_main lightwire_warnings)
 gtest_discover_tests(media_phase_test)

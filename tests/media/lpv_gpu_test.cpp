@@ -318,7 +318,7 @@ TEST_F(LpvGpu, MultipleScatteringMatchesPathTracer) {
     ps.width = kWidth;
     ps.height = kHeight;
     ps.samplesPerPixel = 1024;
-    ps.surfaceBounces = false;
+    ps.surfaces = reference::SurfacePaths::None;
     ps.seed = 7;
     const auto t0 = std::chrono::steady_clock::now();
     Image all = reference::renderMediaPaths(scene, embree, scene.lightsAt(0.0), scene.camera, ps);

@@ -132,7 +132,7 @@ TEST(MediaPathTracerPhase, HenyeyGreensteinSamplingIsUnbiasedForMultipleScatteri
     // isotropic branch: all orders of the medium's light must agree within noise, a check that the
     // HG branch (sampling, pdf, weight) is wired as the isotropic one is. The slanted ray, no plate.
     MediaPathSettings settings;
-    settings.surfaceBounces = false;
+    settings.surfaces = reference::SurfacePaths::None;
     const glm::dvec3 eye = kEye, dir = kDir;
     const Scene iso = hgSpotScene(0.0f, false), tiny = hgSpotScene(5e-4f, false);
     const EmbreeScene embreeIso(iso), embreeTiny(tiny);

@@ -151,7 +151,7 @@ TEST(MediaPathTracer, MultipleScatteringAddsLight) {
     // where the medium-only path stops: the bounces can only add. (Means, not error bars: next-event
     // estimation towards a point light has a heavy 1/d^2 tail wherever a path passes near it.)
     MediaPathSettings mediumOnly;
-    mediumOnly.surfaceBounces = false;
+    mediumOnly.surfaces = reference::SurfacePaths::None;
     const Estimate m = estimate(scene, embree, eye, dir, mediumOnly, 20000);
     const Estimate a = estimate(scene, embree, eye, dir, MediaPathSettings{}, 20000);
     for (int c = 0; c < 3; ++c) {

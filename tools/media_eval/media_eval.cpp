@@ -221,22 +221,32 @@ int main(int argc, char** argv) {
     // (with the RSM seed, thesis §3.2): the path tracer minus its own single scattering at the same
     // sample keys, so every path's first-scattering prefix cancels (a path's first segment does not
     // depend on whether surfaces bounce).
-    Image multipleMediumOnly, multipleNoise, multipleWithSurfaces;
+    // "medium+direct bounce" is what the RSM seed carries (one diffuse bounce of the spot's direct light,
+    // reference::SurfacePaths::DirectOnly): the LPV with its RSM seed is measured against it and against all
+    // bounces.
+    Image multipleMediumOnly, multipleNoise, multipleWithSurfaces, multipleDirectBounce;
     if (multipleSpp > 0) {
         const EmbreeScene embree(scene);
         double single = 0.0;
         for (const glm::vec3& p : ref.pixels) single += double(p.x) + p.y + p.z;
-        for (const bool surfaces : {false, true}) {
-            const char* what = surfaces ? "medium+surfaces" : "medium";
+        for (const reference::SurfacePaths surfaces :
+             {reference::SurfacePaths::None, reference::SurfacePaths::DirectOnly, reference::SurfacePaths::All}) {
+            // File tag (kept for the two older targets, so their caches stay valid) and the name printed.
+            const char* tag = surfaces == reference::SurfacePaths::All          ? "medium+surfaces"
+                              : surfaces == reference::SurfacePaths::DirectOnly ? "medium+direct"
+                                                                                : "medium";
+            const char* what = surfaces == reference::SurfacePaths::DirectOnly ? "medium+direct bounce" : tag;
+            Image& multiple = surfaces == reference::SurfacePaths::All          ? multipleWithSurfaces
+                              : surfaces == reference::SurfacePaths::DirectOnly ? multipleDirectBounce
+                                                                                : multipleMediumOnly;
             const std::filesystem::path msPath = std::filesystem::path(outDir) / fmt::format(
-                "reference_multiple_{}_{}{}_{}x{}_spp{}.pfm", what, scene.name, phaseTag, width, height, multipleSpp);
-            Image multiple;
+                "reference_multiple_{}_{}{}_{}x{}_spp{}.pfm", tag, scene.name, phaseTag, width, height, multipleSpp);
             if (!readPfm(msPath, multiple, error)) {
                 reference::MediaPathSettings ms;
                 ms.width = width;
                 ms.height = height;
                 ms.samplesPerPixel = multipleSpp;
-                ms.surfaceBounces = surfaces;
+                ms.surfaces = surfaces;
                 const double t0 = nowMs();
                 multiple = reference::renderMediaPaths(scene, embree, lights, scene.camera, ms);
                 std::fprintf(stderr, "multiple-scattering reference (%s) %dx%d, %u spp: %.1f s\n", what, width, height, multipleSpp,
@@ -246,11 +256,10 @@ int main(int argc, char** argv) {
                     return 1;
                 }
             }
-            writePng(std::filesystem::path(outDir) / fmt::format("reference_multiple_{}.png", what), multiple, 4.0f, error);
-            (surfaces ? multipleWithSurfaces : multipleMediumOnly) = multiple;
+            writePng(std::filesystem::path(outDir) / fmt::format("reference_multiple_{}.png", tag), multiple, 4.0f, error);
             double all = 0.0;
             for (const glm::vec3& p : multiple.pixels) all += double(p.x) + p.y + p.z;
-            std::printf("multiple scattering, %s bounces, %u spp: in-scattered light %.4g (single scattering %.4g): single "
+            std::printf("multiple scattering, %s, %u spp: in-scattered light %.4g (single scattering %.4g): single "
                         "scattering leaves out %.1f%%; rel. L1 of the single-scattering reference against it %.4f\n",
                         what, multipleSpp, all, single, all > 0.0 ? 100.0 * (1.0 - single / all) : 0.0, relativeL1(ref, multiple));
         }
@@ -270,7 +279,7 @@ int main(int argc, char** argv) {
             ms.width = width;
             ms.height = height;
             ms.samplesPerPixel = multipleSpp;
-            ms.surfaceBounces = false;
+            ms.surfaces = reference::SurfacePaths::None;
             ms.seed = seed;
             if (seed != 1 && !readPfm(pAll, all, error)) {
                 all = reference::renderMediaPaths(scene, embree, lights, scene.camera, ms);
@@ -284,7 +293,8 @@ int main(int argc, char** argv) {
             for (size_t i = 0; i < all.pixels.size(); ++i) all.pixels[i] -= single.pixels[i];
             (seed == 1 ? multipleMediumOnly : multipleNoise) = all;
             if (seed == 1)
-                for (size_t i = 0; i < multipleWithSurfaces.pixels.size(); ++i) multipleWithSurfaces.pixels[i] -= single.pixels[i];
+                for (Image* withSurfaces : {&multipleWithSurfaces, &multipleDirectBounce})
+                    for (size_t i = 0; i < withSurfaces->pixels.size(); ++i) withSurfaces->pixels[i] -= single.pixels[i];
         }
         writePng(std::filesystem::path(outDir) / "reference_multiple_only.png", multipleMediumOnly, 4.0f, error);
     }
@@ -397,7 +407,8 @@ int main(int argc, char** argv) {
             for (const glm::vec3& p : image.pixels) t += double(p.x) + p.y + p.z;
             return t;
         };
-        const Image refBlocks = blocks(multipleMediumOnly, 8), refSurfacesBlocks = blocks(multipleWithSurfaces, 8);
+        const Image refBlocks = blocks(multipleMediumOnly, 8), refSurfacesBlocks = blocks(multipleWithSurfaces, 8),
+                    refDirectBlocks = blocks(multipleDirectBounce, 8);
         const double noiseBlocks = relativeL1(blocks(multipleNoise, 8), refBlocks);
         const double noisePixels = relativeL1(multipleNoise, multipleMediumOnly);
         lpvCsv << "scene,device,resolution,cells,iterations,rsm,target,width,height,ms,seed_ms,propagate_ms,gather_ms,rel_l1,"
@@ -409,19 +420,22 @@ int main(int argc, char** argv) {
               "energy ratio |\n"
               "|---|---|---|---|---|---|---|---|---|---|---|\n";
         std::printf("multiple scattering reference noise: rel L1 %.4f (8x8 blocks %.4f)\n", noisePixels, noiseBlocks);
-        // Three row sets: without the RSM seed against the medium-only reference (what the LPV carried
+        // Four row sets: without the RSM seed against the medium-only reference (what the LPV carried
         // before the surface bounce) and against the reference with surface bounces (what it misses
-        // without one), and with the RSM seed against the latter.
+        // without one); with the RSM seed against the one direct bounce it carries and against all bounces.
         struct Mode {
             bool rsm;
-            bool surfaces;
+            reference::SurfacePaths surfaces;
         };
-        for (const Mode mode : {Mode{false, false}, Mode{false, true}, Mode{true, true}}) {
+        using reference::SurfacePaths;
+        for (const Mode mode : {Mode{false, SurfacePaths::None}, Mode{false, SurfacePaths::All}, Mode{true, SurfacePaths::DirectOnly},
+                                Mode{true, SurfacePaths::All}}) {
             for (int res : lpvResolutions) {
                 for (int iters : lpvIterations) {
-                    const Image& expected = mode.surfaces ? multipleWithSurfaces : multipleMediumOnly;
-                    const Image& targetBlocks = mode.surfaces ? refSurfacesBlocks : refBlocks;
-                    const char* targetName = mode.surfaces ? "medium+surfaces" : "medium";
+                    const bool all = mode.surfaces == SurfacePaths::All, direct = mode.surfaces == SurfacePaths::DirectOnly;
+                    const Image& expected = all ? multipleWithSurfaces : direct ? multipleDirectBounce : multipleMediumOnly;
+                    const Image& targetBlocks = all ? refSurfacesBlocks : direct ? refDirectBlocks : refBlocks;
+                    const char* targetName = all ? "medium+surfaces" : direct ? "medium+direct bounce" : "medium";
                     media::LpvSettings ls;
                     ls.resolution = res;
                     ls.iterations = iters;
