@@ -14,35 +14,18 @@
 #include "shared/medium.h"
 #include "shared/scene.h"
 #include "tests/media/path_estimate.h"
-#include "tests/support/test_geometry.h"
+#include "tests/media/spot_scene.h"
 
 namespace lw::reference {
 namespace {
 
-using lw::test::addQuad;
-
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// The scene of single_scattering_reference_test.cpp: a spot light at y = 4 aiming down, a plate at
-// y = 3 over the whole cone (unless `plate` is false), a floor at y = 0; here with phase g.
+// The scene of single_scattering_reference_test.cpp (a plate at y = 3 over the whole cone unless
+// `plate` is false), here with phase g.
 Scene hgSpotScene(float g, bool plate = true) {
-    Scene s;
-    s.name = "reference-spot-hg";
-    s.materials.push_back(Material{});
-    SceneLight sl;
-    sl.name = "spot";
-    sl.castsVolumetricShadows = true;
-    sl.light.type = LightType::Spot;
-    sl.light.position = {0.0f, 4.0f, 0.0f};
-    sl.light.direction = {0.0f, -1.0f, 0.0f};
-    sl.light.intensity = glm::vec3(50.0f, 40.0f, 30.0f);
-    sl.light.rangeMeters = 8.0f;
-    sl.light.cosOuter = std::cos(0.4f);
-    sl.light.cosInner = std::cos(0.35f);
-    s.lights.push_back(sl);
-    s.medium = Medium{glm::vec3(0.05f, 0.1f, 0.2f), glm::vec3(0.15f, 0.3f, 0.6f), g};
-    addQuad(s, {-10.0f, 0.0f, -10.0f}, {0.0f, 0.0f, 20.0f}, {20.0f, 0.0f, 0.0f});
-    if (plate) addQuad(s, {-3.0f, 3.0f, -3.0f}, {6.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 6.0f});
+    Scene s = test::spotOverFloor("reference-spot-hg", Medium{glm::vec3(0.05f, 0.1f, 0.2f), glm::vec3(0.15f, 0.3f, 0.6f), g});
+    if (plate) test::addPlate(s, -3.0f, 3.0f, -3.0f);
     return s;
 }
 

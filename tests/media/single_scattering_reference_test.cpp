@@ -13,6 +13,7 @@
 #include "shared/medium.h"
 #include "shared/scene.h"
 #include "tests/media/path_estimate.h"
+#include "tests/media/spot_scene.h"
 #include "tests/support/test_geometry.h"
 
 namespace lw::reference {
@@ -20,26 +21,11 @@ namespace {
 
 using lw::test::addQuad;
 
-// A spot light at y = 4 aiming down in a medium; `plateY` > 0 adds a 6 x 6 m plate at that height that
-// covers the whole cone below it, a floor at y = 0 always (it ends rays, it shadows nothing above it).
+// test::spotOverFloor's spot and floor (the floor ends rays, it shadows nothing above it); `plateY` > 0
+// adds a 6 x 6 m plate at that height that covers the whole cone below it.
 Scene spotScene(float plateY) {
-    Scene s;
-    s.name = "reference-spot";
-    s.materials.push_back(Material{});
-    SceneLight sl;
-    sl.name = "spot";
-    sl.castsVolumetricShadows = true;
-    sl.light.type = LightType::Spot;
-    sl.light.position = {0.0f, 4.0f, 0.0f};
-    sl.light.direction = {0.0f, -1.0f, 0.0f};
-    sl.light.intensity = glm::vec3(50.0f, 40.0f, 30.0f);
-    sl.light.rangeMeters = 8.0f;
-    sl.light.cosOuter = std::cos(0.4f);
-    sl.light.cosInner = std::cos(0.35f);
-    s.lights.push_back(sl);
-    s.medium = Medium{glm::vec3(0.05f, 0.1f, 0.2f), glm::vec3(0.15f, 0.3f, 0.6f), 0.0f};
-    addQuad(s, {-10.0f, 0.0f, -10.0f}, {0.0f, 0.0f, 20.0f}, {20.0f, 0.0f, 0.0f});
-    if (plateY > 0.0f) addQuad(s, {-3.0f, plateY, -3.0f}, {6.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 6.0f});
+    Scene s = test::spotOverFloor("reference-spot", Medium{glm::vec3(0.05f, 0.1f, 0.2f), glm::vec3(0.15f, 0.3f, 0.6f), 0.0f});
+    if (plateY > 0.0f) test::addPlate(s, -3.0f, plateY, -3.0f);
     return s;
 }
 

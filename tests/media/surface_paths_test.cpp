@@ -13,33 +13,16 @@
 #include "server/reference/media_path_tracer.h"
 #include "shared/medium.h"
 #include "shared/scene.h"
-#include "tests/support/test_geometry.h"
+#include "tests/media/spot_scene.h"
 
 namespace lw::reference {
 namespace {
 
-using lw::test::addQuad;
-
-// A spot light 4 m above a 20 x 20 m floor, aiming down; an isotropic grey-ish medium; with `plate`, a
-// second surface (a 6 x 6 m plate at y = 3, facing down, off the cone) for bounces between surfaces.
+// test::spotOverFloor in a thinner medium; with `plate`, a second surface (a 6 x 6 m plate at y = 3, off the
+// cone) for bounces between surfaces.
 Scene floorSpotScene(bool plate) {
-    Scene s;
-    s.name = "surface-paths";
-    s.materials.push_back(Material{});
-    SceneLight sl;
-    sl.name = "spot";
-    sl.castsVolumetricShadows = true;
-    sl.light.type = LightType::Spot;
-    sl.light.position = {0.0f, 4.0f, 0.0f};
-    sl.light.direction = {0.0f, -1.0f, 0.0f};
-    sl.light.intensity = glm::vec3(50.0f, 40.0f, 30.0f);
-    sl.light.rangeMeters = 8.0f;
-    sl.light.cosOuter = std::cos(0.4f);
-    sl.light.cosInner = std::cos(0.35f);
-    s.lights.push_back(sl);
-    s.medium = Medium{glm::vec3(0.02f, 0.04f, 0.06f), glm::vec3(0.10f, 0.15f, 0.20f), 0.0f};
-    addQuad(s, {-10.0f, 0.0f, -10.0f}, {0.0f, 0.0f, 20.0f}, {20.0f, 0.0f, 0.0f});
-    if (plate) addQuad(s, {2.5f, 3.0f, -3.0f}, {0.0f, 0.0f, 6.0f}, {6.0f, 0.0f, 0.0f});
+    Scene s = test::spotOverFloor("surface-paths", Medium{glm::vec3(0.02f, 0.04f, 0.06f), glm::vec3(0.10f, 0.15f, 0.20f), 0.0f});
+    if (plate) test::addPlate(s, 2.5f, 3.0f, -3.0f);
     return s;
 }
 
