@@ -25,6 +25,6 @@ add_custom_target(media-eval
           --out ${_media_eval_out}/fog_hg0.6
   COMMAND /usr/bin/python3 ${CMAKE_BINARY_DIR}/lightwire-media-eval-plot ${_media_eval_out}/fog_hg0.6/media_eval.csv
   COMMAND $<TARGET_FILE:lightwire-media-eval> --scene ${CMAKE_BINARY_DIR}/scenes/cornell/cornell.gltf --add-medium 0.1 0.4
-          --out ${_media_eval_out}/cornell
+          --out ${_media_eval_out}/cornell --multiple-spp 1024 --lpv-resolutions 16 32 --lpv-iterations 4 8 16 32 64
   COMMAND /usr/bin/python3 ${CMAKE_BINARY_DIR}/lightwire-media-eval-plot ${_media_eval_out}/cornell/media_eval.csv
   DEPENDS lightwire-media-eval lightwire-scenes USES_TERMINAL VERBATIM)

@@ -3,7 +3,8 @@
 light volumes and of shadow-map ray marching, against the converged single-scattering reference.
 
 Usage: plot_media_eval.py <media_eval.csv>. Writes media_eval.png and media_eval.md beside the CSV and
-prints the Markdown table. "Equal time": the ray-marching error interpolated (log-log, in run time) at
+prints the Markdown table; where lightwire-media-eval also wrote media_eval_lpv.csv (--multiple-spp), plots
+the LPV's multiple scattering (Paper III) against the path tracer into media_eval_lpv.png. "Equal time": the ray-marching error interpolated (log-log, in run time) at
 the light volume's run time; the ratio says how many times lower the light volume's error is there.
 Runs on Debian's /usr/bin/python3 with python3-matplotlib.
 """
@@ -100,6 +101,49 @@ def main():
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path.parent / "media_eval.png", dpi=120)
+    lpv = path.parent / "media_eval_lpv.csv"
+    if lpv.exists():
+        plot_lpv(lpv)
+
+
+def plot_lpv(path):
+    """media_eval_lpv.png: 8x8-block error against LPV time (seed + propagate + gather) and the energy ratio
+    against propagation steps, one line per grid, seed and reference."""
+    rows = list(csv.DictReader(path.open()))
+    if not rows:
+        return
+    series = {}
+    for r in rows:
+        key = (r["target"], r["rsm"] == "1", r["cells"])
+        series.setdefault(key, []).append(r)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 5.2))
+    for i, ((target, rsm, cells), rs) in enumerate(sorted(series.items())):
+        rs.sort(key=lambda r: int(r["iterations"]))
+        label = f"{cells}, RSM {'on' if rsm else 'off'} vs {target}"
+        style = "o-" if rsm else "s--"
+        ms = [float(r["ms"]) for r in rs]
+        err = [float(r["rel_l1_blocks8"]) for r in rs]
+        line, = ax.loglog(ms, err, style, color=f"C{i}", label=label, markersize=4)
+        for r, x, y in zip(rs, ms, err):
+            ax.annotate(r["iterations"], (x, y), textcoords="offset points", xytext=(3, 3), fontsize=7, color=line.get_color())
+        bx.semilogx([int(r["iterations"]) for r in rs], [float(r["total_ratio"]) for r in rs], style, color=f"C{i}",
+                    markersize=4)
+    head = rows[0]
+    noise = float(head["ref_noise_rel_l1_blocks8"])
+    ax.axhline(noise, color="grey", ls=":", lw=1, label="reference's own noise (medium)")
+    ax.set_xlabel("LPV time: seed + propagate + gather [ms]")
+    ax.set_ylabel("relative L1 over 8x8-pixel blocks")
+    ax.grid(True, which="both", alpha=0.3)
+    bx.axhline(1.0, color="grey", lw=1)
+    bx.set_xlabel("propagation steps")
+    bx.set_ylabel("energy / reference")
+    bx.grid(True, which="both", alpha=0.3)
+    fig.suptitle(f"LPV multiple scattering, {head['scene']} {head['width']}x{head['height']}, reference {head['spp']} spp, "
+                 f"{head['device']}", fontsize=9)
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=7)
+    fig.tight_layout(rect=(0, 0.14, 1, 1))
+    fig.savefig(path.parent / "media_eval_lpv.png", dpi=110)
 
 
 if __name__ == "__main__":
