@@ -1,6 +1,7 @@
 #include "client/media/lpv.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 
@@ -17,11 +18,14 @@ namespace {
 constexpr int kGroup = 4;
 // 2 sqrt(pi): the energy of band-0 coefficient 1 (the integral of Y00 over the sphere).
 constexpr double kBand0Energy = 3.5449077018110318;
-// Two surfaces in one dual cell can project more than a whole face; the shaders clamp nothing, so the
-// occlusion is clamped here (a blocker cannot remove more than all the flux).
+// Two surfaces facing the same way in one dual cell can project more than a whole face; the shaders
+// clamp nothing, so the occlusion is clamped here (a blocker cannot remove more than all the flux).
 constexpr float kMaxOcclusion = 1.0f;
 // The shadow map's frustum is cut at 80 degrees off the axis (volumetric_renderer.cpp); the RSM shares it.
 constexpr float kMaxHalfAngleRadians = 1.3963f;
+// 1 / sqrt(3 pi): band 1 of a clamped-cosine lobe of unit energy (the original LPV's arriving flux, kept
+// for the naive baseline).
+constexpr double kLobeBand1 = 0.32573500793527993;
 
 // Interleaved scene vertex of the surface-bounce passes: position, normal, albedo.
 struct SurfaceVertex {
@@ -36,25 +40,76 @@ std::string withVersion(const char* body) { return std::string("#version 450 cor
 int groups(int n) { return (n + kGroup - 1) / kGroup; }
 
 // Fuzzy blockers per cell face (thesis §3.2; Kaplanyan and Dachsbacher 2010 shift their geometry volume
-// by half a cell for the same reason): component k of cell i is the share of the face between cell i
-// and i + e_k that scene surfaces cover, seen along axis k: the area a |n_k| the triangles project onto
-// that face from within its dual cell (centred on the face), over h^2, clamped to 1. So a wall blocks
-// the flux crossing it without removing the medium on either side from the grid. Triangles are cut
-// into sub-triangles no longer than h / 16 on a side, each counted at its centroid: a wall's faces get
-// their area to ~2 % (the centroids' lattice does not line up with the cells'), tests/media check it.
-std::vector<glm::vec4> voxelise(const Scene& scene, glm::ivec3 dims, glm::vec3 origin, float h) {
-    std::vector<glm::vec4> covered(size_t(dims.x) * dims.y * dims.z, glm::vec4(0.0f));
-    auto add = [&](const glm::vec3& centroid, const glm::vec3& projected) {
+// by half a cell for the same reason), one set per direction of the flux: component k of cell i in
+// covered[0] is the share of the face between cell i and i + e_k that surfaces cover for light
+// crossing it towards +e_k, covered[1] towards -e_k. A surface stops the light that meets its front,
+// so light travelling along +e_k is stopped by the area a |n_k| of the triangles with n_k < 0 that
+// project onto that face from within its dual cell (centred on the face), over h^2, clamped to 1.
+// Counting the back faces too would stop it twice at every closed object (a pillar's far side lies
+// behind its near side, so it blocks as much again, and on a grid fine enough to put the two sides
+// into different dual cells the two partial shares compound): the blockers would scale with the
+// resolution. A single-sided sheet (the hall's walls, seen from outside) has no front to pair its back
+// with, and light reaches its back: per object and axis, the share of the back-facing projected area
+// that is not matched by front-facing area of the same object (max(0, A+ - A-) / A+, 1 for a sheet,
+// 0 for a closed surface, which projects as much area each way) blocks from behind as well, and all
+// of it for an inward-facing shell (below). So a
+// wall blocks the flux crossing it without removing the medium on either side from the grid.
+// Triangles are cut into sub-triangles no longer than h / 16 on a side, each counted at its centroid:
+// a wall's faces get their area to ~2 % (the centroids' lattice does not line up with the cells'),
+// tests/media check it.
+std::array<std::vector<glm::vec4>, 2> voxelise(const Scene& scene, glm::ivec3 dims, glm::vec3 origin, float h) {
+    const size_t cells = size_t(dims.x) * dims.y * dims.z;
+    std::array<std::vector<glm::vec4>, 2> covered{std::vector<glm::vec4>(cells, glm::vec4(0.0f)),
+                                                  std::vector<glm::vec4>(cells, glm::vec4(0.0f))};
+    // projected[k] = a n_k; backPlus[k] / backMinus[k]: the share of the object's +e_k- / -e_k-facing
+    // area that also blocks the light meeting it from behind (see above).
+    auto add = [&](const glm::vec3& centroid, const glm::vec3& projected, const glm::vec3& backPlus, const glm::vec3& backMinus) {
         const glm::vec3 g = (centroid - origin) / h;
         for (int k = 0; k < 3; ++k) {
             glm::vec3 shifted = g;
             shifted[k] -= 0.5f;
             const glm::ivec3 cell = glm::ivec3(glm::floor(shifted));
             if (glm::any(glm::lessThan(cell, glm::ivec3(0))) || glm::any(glm::greaterThanEqual(cell, dims))) continue;
-            covered[(size_t(cell.z) * dims.y + size_t(cell.y)) * dims.x + size_t(cell.x)][k] += projected[k];
+            const size_t i = (size_t(cell.z) * dims.y + size_t(cell.y)) * dims.x + size_t(cell.x);
+            const float a = std::abs(projected[k]);
+            if (projected[k] < 0.0f) {  // faces -e_k: the front for light towards +e_k
+                covered[0][i][k] += a;
+                covered[1][i][k] += a * backMinus[k];
+            } else {
+                covered[1][i][k] += a;
+                covered[0][i][k] += a * backPlus[k];
+            }
         }
     };
     for (const Mesh& m : scene.meshes) {
+        glm::dvec3 plus(0.0), minus(0.0);  // the object's projected area facing +e_k and -e_k
+        glm::dvec3 centroid(0.0);
+        double areaSum = 0.0;
+        for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+            const glm::dvec3 a = m.positions[m.indices[t]], b = m.positions[m.indices[t + 1]], c = m.positions[m.indices[t + 2]];
+            const glm::dvec3 cross = 0.5 * glm::cross(b - a, c - a);
+            plus += glm::max(cross, 0.0);
+            minus += glm::max(-cross, 0.0);
+            centroid += glm::length(cross) * (a + b + c) / 3.0;
+            areaSum += glm::length(cross);
+        }
+        if (areaSum > 0.0) centroid /= areaSum;
+        // Enclosed volume (divergence theorem, about the centroid so an open tube gets a sensible sign):
+        // > 0 for a solid whose normals point out, whose back faces only its own inside can see; < 0 for
+        // an inward-facing shell (a room made of one mesh), whose back faces the outside, which light
+        // reaches: all its area blocks from behind too.
+        double volume = 0.0;
+        for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+            const glm::dvec3 a = m.positions[m.indices[t]], b = m.positions[m.indices[t + 1]], c = m.positions[m.indices[t + 2]];
+            volume += glm::dot((a + b + c) / 3.0 - centroid, 0.5 * glm::cross(b - a, c - a)) / 3.0;
+        }
+        glm::vec3 backPlus(1.0f), backMinus(1.0f);  // unpaired share of the +e_k- and -e_k-facing area
+        if (volume > 0.0) {
+            for (int k = 0; k < 3; ++k) {
+                backPlus[k] = plus[k] > 0.0 ? float(std::max(0.0, plus[k] - minus[k]) / plus[k]) : 0.0f;
+                backMinus[k] = minus[k] > 0.0 ? float(std::max(0.0, minus[k] - plus[k]) / minus[k]) : 0.0f;
+            }
+        }
         for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
             const glm::vec3 a = m.positions[m.indices[t]], b = m.positions[m.indices[t + 1]], c = m.positions[m.indices[t + 2]];
             const glm::vec3 cross = glm::cross(b - a, c - a);
@@ -62,17 +117,19 @@ std::vector<glm::vec4> voxelise(const Scene& scene, glm::ivec3 dims, glm::vec3 o
             if (!(area > 0.0f)) continue;
             const float longest = std::max({glm::length(b - a), glm::length(c - b), glm::length(a - c)});
             const int n = std::clamp(int(std::ceil(longest / (h / 16.0f))), 1, 4096);
-            const glm::vec3 projected = glm::abs(cross) * (0.5f / float(n * n));  // a |n_k| per sub-triangle
+            const glm::vec3 projected = cross * (0.5f / float(n * n));  // a n_k per sub-triangle
             const glm::vec3 du = (b - a) / float(n), dv = (c - a) / float(n);
             for (int i = 0; i < n; ++i) {
                 for (int j = 0; i + j < n; ++j) {
-                    add(a + (float(i) + 1.0f / 3.0f) * du + (float(j) + 1.0f / 3.0f) * dv, projected);
-                    if (i + j + 1 < n) add(a + (float(i) + 2.0f / 3.0f) * du + (float(j) + 2.0f / 3.0f) * dv, projected);
+                    add(a + (float(i) + 1.0f / 3.0f) * du + (float(j) + 1.0f / 3.0f) * dv, projected, backPlus, backMinus);
+                    if (i + j + 1 < n)
+                        add(a + (float(i) + 2.0f / 3.0f) * du + (float(j) + 2.0f / 3.0f) * dv, projected, backPlus, backMinus);
                 }
             }
         }
     }
-    for (glm::vec4& v : covered) v = glm::min(glm::vec4(glm::vec3(v) / (h * h), 0.0f), glm::vec4(kMaxOcclusion));
+    for (std::vector<glm::vec4>& side : covered)
+        for (glm::vec4& v : side) v = glm::min(glm::vec4(glm::vec3(v) / (h * h), 0.0f), glm::vec4(kMaxOcclusion));
     return covered;
 }
 
@@ -107,6 +164,21 @@ LpvFaceConstants lpvFaceConstants() {
         return LpvFaceConstants{float(y00 * 4.0 * std::numbers::pi / 6.0), float(y1 * cosIntegral)};
     }();
     return k;
+}
+
+double lpvStreamRate(double betaH, double keepBand1) {
+    // For slowly varying light the step (lpv_propagate.comp, band-1 arrival 1 / (2 b)) changes band 0 by
+    // a_new - a = (s / 6 + s^2 K / 3) h^2 grad^2 a, K = keepBand1 / (1 - keepBand1): s / 6 from the band-0
+    // exchange with the six neighbours, s^2 K / 3 from the band 1 that a gradient builds up, which the
+    // step keeps by keepBand1 and streams. The radiative transfer equation's diffusion limit (thesis §3,
+    // isotropic phase), D = c / (3 beta) over a step of h / c, asks for 1 / (3 beta h); s is the positive
+    // root of the quadratic, at most 1. Thin cells (beta h -> 0, K -> 1 / (beta h) - 1 / 2) give s -> 1,
+    // stiff ones (K -> 0) s -> 2 / (beta h), the lattice random walk's rate.
+    const double target = 1.0 / (3.0 * std::max(betaH, 1e-30));
+    if (!(keepBand1 < 1.0)) return 1.0;
+    const double q = keepBand1 / (3.0 * (1.0 - keepBand1));
+    const double s = q > 1e-12 ? (-1.0 / 6.0 + std::sqrt(1.0 / 36.0 + 4.0 * q * target)) / (2.0 * q) : 6.0 * target;
+    return std::clamp(s, 0.0, 1.0);
 }
 
 LightPropagationVolume::~LightPropagationVolume() = default;
@@ -168,12 +240,15 @@ std::unique_ptr<LightPropagationVolume> LightPropagationVolume::create(const Sce
     const glm::ivec3 stacked(r->dims_.x, r->dims_.y, 3 * r->dims_.z);
     static_assert(sizeof(glm::vec4) == 16, "RGBA32F texel: band 0 + 3 band-1 coefficients of one channel");
     if (!createVolume(r->state_[0], GL_RGBA32F, stacked) || !createVolume(r->state_[1], GL_RGBA32F, stacked) ||
-        !createVolume(r->accum_, GL_RGBA32F, stacked) || !createVolume(r->occlusion_, GL_RGBA32F, r->dims_)) {
+        !createVolume(r->accum_, GL_RGBA32F, stacked) || !createVolume(r->occlusion_[0], GL_RGBA32F, r->dims_) ||
+        !createVolume(r->occlusion_[1], GL_RGBA32F, r->dims_)) {
         error = "LPV volume textures could not be created";
         return nullptr;
     }
-    const std::vector<glm::vec4> occ = voxelise(scene, r->dims_, r->origin_, h);
-    glTextureSubImage3D(r->occlusion_.handle(), 0, 0, 0, 0, r->dims_.x, r->dims_.y, r->dims_.z, GL_RGBA, GL_FLOAT, occ.data());
+    const std::array<std::vector<glm::vec4>, 2> occ = voxelise(scene, r->dims_, r->origin_, h);
+    for (int d = 0; d < 2; ++d)
+        glTextureSubImage3D(r->occlusion_[d].handle(), 0, 0, 0, 0, r->dims_.x, r->dims_.y, r->dims_.z, GL_RGBA, GL_FLOAT,
+                            occ[d].data());
     GLuint vaos[2] = {};
     glCreateVertexArrays(2, vaos);
     r->emptyVao_ = gl::VertexArray(vaos[0]);
@@ -220,7 +295,7 @@ std::unique_ptr<LightPropagationVolume> LightPropagationVolume::create(const Sce
 size_t LightPropagationVolume::gpuBytes() const {
     const size_t cells = size_t(dims_.x) * dims_.y * dims_.z;
     const size_t rsmTexels = size_t(settings_.rsmSize) * size_t(settings_.rsmSize);
-    return cells * (3 * 16 * 3 + 16) + size_t(sceneVertexCount_) * sizeof(SurfaceVertex) + rsms_.size() * rsmTexels * (3 * 16 + 4);
+    return cells * (3 * 16 * 3 + 2 * 16) + size_t(sceneVertexCount_) * sizeof(SurfaceVertex) + rsms_.size() * rsmTexels * (3 * 16 + 4);
 }
 
 void LightPropagationVolume::clear() {
@@ -283,8 +358,9 @@ void LightPropagationVolume::propagate(int steps) {
     for (int c = 0; c < 3; ++c) {
         if (settings_.integrator == LpvIntegrator::Exponential) {
             keep0[c] = float(std::exp(-sa[c] * h));
-            keep1[c] = float(std::exp(-beta[c] * h));
-            stream[c] = float(std::min(1.0, 2.0 / std::max(beta[c] * h, 1e-30)));
+            const double k1 = std::exp(-beta[c] * h);
+            keep1[c] = float(k1);
+            stream[c] = float(lpvStreamRate(beta[c] * h, k1));
         } else {
             keep0[c] = float(1.0 - sa[c] * h);
             keep1[c] = float(1.0 - beta[c] * h);
@@ -297,9 +373,12 @@ void LightPropagationVolume::propagate(int steps) {
     glProgramUniform3fv(p, loc(p, "uKeepBand1"), 1, glm::value_ptr(keep1));
     glProgramUniform1f(p, loc(p, "uFaceA"), k.a);
     glProgramUniform1f(p, loc(p, "uFaceB"), k.b);
+    glProgramUniform1f(p, loc(p, "uArriveBand1"),
+                       settings_.integrator == LpvIntegrator::Exponential ? 0.5f / k.b : float(kLobeBand1));
     glProgramUniform1i(p, loc(p, "uPositive"), settings_.integrator == LpvIntegrator::Exponential);
     glBindImageTexture(2, accum_.handle(), 0, GL_TRUE, 0, GL_READ_WRITE, GL_RGBA32F);
-    glBindImageTexture(3, occlusion_.handle(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_RGBA32F);
+    glBindImageTexture(3, occlusion_[0].handle(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_RGBA32F);
+    glBindImageTexture(4, occlusion_[1].handle(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_RGBA32F);
     glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_TEXTURE_UPDATE_BARRIER_BIT);
     for (int s = 0; s < steps; ++s) {
         glBindImageTexture(0, state_[current_].handle(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_RGBA32F);
@@ -486,9 +565,9 @@ std::vector<glm::vec4> LightPropagationVolume::readAccumulated() const {
     return out;
 }
 
-std::vector<glm::vec4> LightPropagationVolume::readOcclusion() const {
+std::vector<glm::vec4> LightPropagationVolume::readOcclusion(int direction) const {
     std::vector<glm::vec4> out(size_t(dims_.x) * dims_.y * dims_.z);
-    glGetTextureImage(occlusion_.handle(), 0, GL_RGBA, GL_FLOAT, GLsizei(out.size() * 16), out.data());
+    glGetTextureImage(occlusion_[direction == 0 ? 0 : 1].handle(), 0, GL_RGBA, GL_FLOAT, GLsizei(out.size() * 16), out.data());
     return out;
 }
 

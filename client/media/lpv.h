@@ -7,8 +7,8 @@
 //   Seed       per volumetric spot light: single scattering in each cell, sigma_s I exp(-beta d) / d^2
 //              with the light's shadow map (lpv_seed.comp), injected isotropically
 //   Propagate  N steps of length h (one cell) of a positive, energy-non-increasing kinetic transport
-//              with exponential absorption/scattering (lpv_propagate.comp); every step's state is
-//              summed into the accumulated volume
+//              with exponential absorption/scattering (lpv_propagate.comp), consistent with the
+//              transport equation (below); every step's state is summed into the accumulated volume
 //   Gather     ray march of the accumulated volume along view rays: multiple scattering in the medium
 //              (lpv_gather.frag), added like the single-scattering passes
 //
@@ -17,20 +17,41 @@
 // Single scattering itself (light scattered once, seen directly) stays with the light volumes
 // (volumetric_renderer.h); the gather adds only the light that scatters a second or later time.
 //
+// Streaming (lpv_propagate.comp): the flux through each face is the sender's SH integrated over that
+// face's sixth of the sphere (LpvFaceConstants a, b), clamped at 0 and scaled so a cell never sends
+// more than it holds; it arrives in the neighbour along the face normal with band 0 phi / (2 sqrt(pi))
+// and band 1 phi / (2 b). That band-1 factor makes the step consistent with the radiative transfer
+// equation (thesis §3): a uniform radiance field does not change under transport (w . grad L = 0), and
+// the six fluxes of a uniform field with band 1 v carry back (1 / (2 b)) (2 b v) = v. The original LPV's
+// clamped-cosine lobe, band 1 phi / sqrt(3 pi), carries back only 0.55 v: every step would take 45 % of
+// the net flux out of the light, a scattering of -ln(0.55) / h = 0.6 / h per metre that the medium
+// does not have (6x the fog hall's beta at h = 1 m, 12x at 0.5 m), so free flight would become a random
+// walk whose mean free path is the cell size, and the converged fluence in a thin medium would grow
+// without bound as the grid is refined. With 1 / (2 b), for small anisotropy, the step is the
+// Lax-Friedrichs scheme of the 2-band (P1) moment equations: waves travel at c / sqrt(3) for a step of
+// h / c, and the diffusion limit's coefficient 1 / (3 beta) comes out (lpvStreamRate below). One face's
+// arrival alone is more directional than a non-negative radiance can be (band 1 / band 0 = 2.08 > sqrt 3);
+// only the sum over the faces stands for the radiance, and the face fluxes are clamped at 0, so the
+// step stays positive and never creates energy.
+//
 // Stiff media (beta h >> 1): the step is exact for absorption over a path of length h, whatever the
 // direction (exp(-sigma_a h) on band 0), and isotropic scattering decays band 1 by exp(-beta h) while
 // band 0 keeps the energy; both factors lie in [0, 1] for any beta h, where the explicit Euler step's
-// 1 - beta h leaves [-1, 1] at beta h > 2. Light that has scattered into band 0 moves to the neighbours
-// at the rate min(1, 2 / (beta h)) per step: a random walk on the grid with that rate has per-axis
-// variance 2 h / (3 beta) per step of length h, which is the diffusion coefficient 1 / (3 beta) of the
-// radiative transfer equation's diffusion limit. Without it the scheme would diffuse as if the mean
-// free path were h, however dense the medium (tests/media check the point-source falloff).
+// 1 - beta h leaves [-1, 1] at beta h > 2. A share s of each cell's light moves to the neighbours per
+// step and the rest stays, s chosen so the step's diffusion coefficient is the radiative transfer
+// equation's diffusion limit 1 / (3 beta) (lpvStreamRate): s -> 2 / (beta h) in stiff cells, where the
+// random walk on the grid has per-axis variance s h^2 / 3 per step of length h, and s -> 1 in thin ones.
+// Without it the scheme would diffuse as if the mean free path were h, however dense the medium
+// (tests/media check the point-source falloff).
 //
-// Fuzzy blockers: scene triangles voxelised once on the CPU into an occlusion volume on the cell
-// faces: per cell and axis, the share of the face towards the next cell along that axis that surfaces
-// cover (their area projected on the face, over h^2, clamped to 1); that share of the flux crossing
-// the face is removed. Surfaces do not reflect the LPV's own light: the bounce they give is the one
-// the RSM seed below carries (one diffuse bounce of the spot light, as in Paper III).
+// Fuzzy blockers: scene triangles voxelised once on the CPU into occlusion volumes on the cell faces,
+// one per direction of the flux: per cell and axis, the share of the face towards the next cell along
+// that axis that surfaces facing the oncoming light cover (their area projected on the face, over h^2,
+// clamped to 1), and the back faces of single-sided sheets, which light also reaches; that share of the
+// flux crossing the face in that direction is removed. A closed object stops light once, at its near
+// side (lpv.cpp says why counting both sides made the blockers depend on the resolution). Surfaces do
+// not reflect the LPV's own light: the bounce they give is the one the RSM seed below carries (one
+// diffuse bounce of the spot light, as in Paper III).
 //
 // Surface bounce (thesis §3.2, Paper III, Kaplanyan and Dachsbacher 2010): per volumetric spot light a
 // reflective shadow map from the light's shadow-map frustum (its clip transform, at its own, smaller
@@ -54,8 +75,9 @@
 namespace lw::media {
 
 enum class LpvIntegrator {
-    Exponential,    // exp(-sigma_a h), exp(-beta h), diffusion-rate streaming: the method
-    NaiveExplicit,  // 1 - sigma_a h, 1 - beta h, full linear streaming: the unstable baseline tests compare to
+    Exponential,    // exp(-sigma_a h), exp(-beta h), diffusion-rate streaming, band-1 arrival 1 / (2 b): the method
+    NaiveExplicit,  // 1 - sigma_a h, 1 - beta h, full linear streaming, clamped-cosine arrival: the unstable
+                    // baseline tests compare to
 };
 
 struct LpvSettings {
@@ -112,8 +134,9 @@ public:
     // Read back (tests, tools): 4 floats per texel, dims.x * dims.y * 3 dims.z texels, channel-major in z.
     std::vector<glm::vec4> readState() const;
     std::vector<glm::vec4> readAccumulated() const;
-    // Per cell: covered share of its +x, +y, +z faces (w unused).
-    std::vector<glm::vec4> readOcclusion() const;
+    // Per cell: covered share of its +x, +y, +z faces for light crossing them towards +x, +y, +z
+    // (direction 0) or towards -x, -y, -z (direction 1); w unused.
+    std::vector<glm::vec4> readOcclusion(int direction = 0) const;
     // RSM of volumetric light `light` (tests): attachment 0 position (w = 1 lit), 1 normal, 2 reflected
     // flux [W] per texel; rsmSize^2 texels, row-major.
     std::vector<glm::vec4> readReflectiveShadowMap(size_t light, int attachment) const;
@@ -138,7 +161,7 @@ private:
         gl::Framebuffer framebuffer;
     };
     gl::Program seedProgram_, propagateProgram_, gatherProgram_, rsmProgram_, injectProgram_, surfaceProgram_;
-    gl::Texture state_[2], accum_, occlusion_;
+    gl::Texture state_[2], accum_, occlusion_[2];  // occlusion_[d]: blockers for light towards +e_k (0), -e_k (1)
     gl::VertexArray emptyVao_, sceneVao_;
     gl::Buffer sceneVertices_;
     GLsizei sceneVertexCount_ = 0;
@@ -155,5 +178,11 @@ struct LpvFaceConstants {
     float b = 0.0f;
 };
 LpvFaceConstants lpvFaceConstants();
+
+// Share s of each cell's light that streams to the neighbours per step (the rest stays), for a cell of
+// optical size betaH = beta h whose band 1 is kept by keepBand1 per step: the root of the step's
+// diffusion coefficient s / 6 + s^2 K / 3 = 1 / (3 beta h), K = keepBand1 / (1 - keepBand1), clamped
+// to [0, 1] (see above). Exposed for tests/media.
+double lpvStreamRate(double betaH, double keepBand1);
 
 }  // namespace lw::media

@@ -1,7 +1,8 @@
 // GPU tests of client/media/lpv (thesis §3.2, Paper III: multiple scattering from a light propagation
 // volume) on a headless GL 4.5 core context (Mesa llvmpipe in CI): 16^3 volumes, 96 x 72 images.
 // Properties of the propagation (no gain, stiff media stay bounded where the naive step does not, the
-// diffusion limit of a point source) and the rendered multiple scattering against the volumetric path
+// diffusion limit of a point source, blockers that stop a closed object once, a thin medium's fluence
+// that does not grow as the grid is refined) and the rendered multiple scattering against the volumetric path
 // tracer (server/reference/media_path_tracer). LW_MEDIA_TEST_OUT=dir writes the images as PNG + PFM.
 #include <gtest/gtest.h>
 
@@ -137,6 +138,22 @@ TEST_F(LpvGpu, FaceConstantsPartitionTheSphere) {
     EXPECT_GT(cosIntegral, 0.9 * std::numbers::pi * std::sin(coneHalfAngle) * std::sin(coneHalfAngle));
 }
 
+TEST_F(LpvGpu, StreamRateGivesTheDiffusionCoefficient) {
+    // The step's diffusion coefficient s / 6 + s^2 K / 3 (cells^2 per step, K = k1 / (1 - k1)) equals
+    // the diffusion limit's 1 / (3 beta h) wherever s < 1; thin cells stream everything, stiff ones
+    // approach the lattice random walk's 2 / (beta h).
+    for (double betaH : {0.05, 0.5, 1.0, 2.0, 4.0, 8.0}) {
+        const double k1 = std::exp(-betaH), K = k1 / (1.0 - k1), s = lpvStreamRate(betaH, k1);
+        ASSERT_GT(s, 0.0);
+        ASSERT_LE(s, 1.0);
+        const double d = s / 6.0 + s * s * K / 3.0, target = 1.0 / (3.0 * betaH);
+        if (s < 1.0) EXPECT_NEAR(d, target, 1e-9 * target) << "beta h " << betaH;
+        else EXPECT_GE(d, target * (1.0 - 1e-9)) << "beta h " << betaH;
+    }
+    EXPECT_NEAR(lpvStreamRate(0.05, std::exp(-0.05)), 1.0, 1e-3);
+    EXPECT_NEAR(lpvStreamRate(8.0, std::exp(-8.0)) * 8.0 / 2.0, 1.0, 0.01);
+}
+
 TEST_F(LpvGpu, PropagationNeverGainsEnergy) {
     LpvSettings settings;
     settings.resolution = 16;
@@ -185,15 +202,19 @@ TEST_F(LpvGpu, WallVoxelisedIntoFacesBlocksTheFlux) {
     std::string error;
     auto walled = LightPropagationVolume::create(s, settings, error);
     ASSERT_NE(walled, nullptr) << error;
-    const std::vector<glm::vec4> occ = walled->readOcclusion();
-    double covered = 0.0;
-    for (int z = 0; z < 16; ++z)
-        for (int y = 0; y < 16; ++y) {
-            EXPECT_NEAR(occ[(size_t(z) * 16 + y) * 16 + 8].x, 1.0f, 0.03f) << y << " " << z;
-            for (int x = 0; x < 16; ++x) covered += double(occ[(size_t(z) * 16 + y) * 16 + x].x) + occ[(size_t(z) * 16 + y) * 16 + x].y +
-                                                    occ[(size_t(z) * 16 + y) * 16 + x].z;
-        }
-    EXPECT_NEAR(covered, 256.0, 256.0 * 0.02);  // the 16 x 16 faces of x = 8|9 and nothing else
+    // A single-sided sheet blocks the light crossing it either way (its back has no front to pair with).
+    for (int direction : {0, 1}) {
+        const std::vector<glm::vec4> occ = walled->readOcclusion(direction);
+        double covered = 0.0;
+        for (int z = 0; z < 16; ++z)
+            for (int y = 0; y < 16; ++y) {
+                EXPECT_NEAR(occ[(size_t(z) * 16 + y) * 16 + 8].x, 1.0f, 0.03f) << y << " " << z << " direction " << direction;
+                for (int x = 0; x < 16; ++x)
+                    covered += double(occ[(size_t(z) * 16 + y) * 16 + x].x) + occ[(size_t(z) * 16 + y) * 16 + x].y +
+                               occ[(size_t(z) * 16 + y) * 16 + x].z;
+            }
+        EXPECT_NEAR(covered, 256.0, 256.0 * 0.02);  // the 16 x 16 faces of x = 8|9 and nothing else
+    }
     s.meshes.clear();
     auto open = LightPropagationVolume::create(s, settings, error);
     ASSERT_NE(open, nullptr) << error;
@@ -214,6 +235,73 @@ TEST_F(LpvGpu, WallVoxelisedIntoFacesBlocksTheFlux) {
     EXPECT_GT(beyondOpen, 0.05 * nearOpen);
     EXPECT_LT(beyondWalled, 0.02 * beyondOpen);
     EXPECT_LE(nearWalled, nearOpen);  // blockers absorb (the bounce is the RSM seed's): they never add light
+}
+
+TEST_F(LpvGpu, ClosedObjectBlocksOnceWhateverTheResolution) {
+    // A closed 2 m box (outward normals, one mesh) stops light along +x at its near side only: its
+    // blockers for that direction add up to its 4 m^2 silhouette at h = 1 m and at h = 0.5 m, where
+    // counting both sides gave 8 m^2 and partial faces in series blocked more on the finer grid. A
+    // single-sided sheet still blocks from both sides (WallVoxelisedIntoFacesBlocksTheFlux).
+    Scene s = mediumCube(16.0f, glm::vec3(0.01f), glm::vec3(0.1f));
+    Mesh box;
+    box.name = "box";
+    const glm::vec3 lo(6.7f), hi(8.7f);
+    const glm::vec3 corners[8] = {{lo.x, lo.y, lo.z}, {hi.x, lo.y, lo.z}, {hi.x, hi.y, lo.z}, {lo.x, hi.y, lo.z},
+                                  {lo.x, lo.y, hi.z}, {hi.x, lo.y, hi.z}, {hi.x, hi.y, hi.z}, {lo.x, hi.y, hi.z}};
+    box.positions.assign(std::begin(corners), std::end(corners));
+    // Counter-clockwise seen from outside: cross(b - a, c - a) points out.
+    box.indices = {0, 3, 2, 0, 2, 1, 4, 5, 6, 4, 6, 7, 0, 4, 7, 0, 7, 3, 1, 2, 6, 1, 6, 5, 0, 1, 5, 0, 5, 4, 3, 7, 6, 3, 6, 2};
+    s.meshes.push_back(box);
+    for (int resolution : {16, 32}) {
+        LpvSettings settings;
+        settings.resolution = resolution;
+        std::string error;
+        auto lpv = LightPropagationVolume::create(s, settings, error);
+        ASSERT_NE(lpv, nullptr) << error;
+        const float h = lpv->cellSize();
+        for (int direction : {0, 1}) {
+            glm::dvec3 area(0.0);
+            for (const glm::vec4& c : lpv->readOcclusion(direction)) area += glm::dvec3(glm::vec3(c)) * double(h * h);
+            for (int k = 0; k < 3; ++k)
+                EXPECT_NEAR(area[k], 4.0, 4.0 * 0.03)
+                    << "resolution " << resolution << ", direction " << direction << ", axis " << k;
+        }
+    }
+}
+
+TEST_F(LpvGpu, ThinMediumFluenceDoesNotGrowWithResolution) {
+    // A 4 m block of sources in the middle of an 8 m cube of thin medium (mean free path 10 m): the
+    // converged fluence integrated over the cube is the power times the mean path to the border, a
+    // property of the medium and the geometry, not of the grid. The original LPV's clamped-cosine
+    // arrival takes 45 % of the net flux out of the light per step, a scattering of 0.6 / h per metre,
+    // so its integral grew by ~1.4x per halving of h (a CPU copy of the step: 9.5, 12.9, 18.0 m W at
+    // h = 1, 0.5, 0.25 m); the consistent arrival gives 6.7, 7.0, 7.4. Both stay above the straight-path
+    // answer (3.6 m W): 2-band light cannot stream like a beam.
+    const Scene thin = mediumCube(8.0f, glm::vec3(0.02f), glm::vec3(0.08f));
+    std::vector<double> integrals;
+    for (int resolution : {8, 16, 32}) {
+        LpvSettings settings;
+        settings.resolution = resolution;
+        std::string error;
+        auto lpv = LightPropagationVolume::create(thin, settings, error);
+        ASSERT_NE(lpv, nullptr) << error;
+        const float h = lpv->cellSize();
+        const int a = resolution / 4, b = 3 * resolution / 4, n = (b - a) * (b - a) * (b - a);
+        for (int z = a; z < b; ++z)
+            for (int y = a; y < b; ++y)
+                for (int x = a; x < b; ++x) lpv->seedPoint((glm::vec3(x, y, z) + 0.5f) * h, glm::vec3(1.0f / float(n)));
+        lpv->propagate(6 * resolution);
+        const std::vector<glm::vec4> accum = lpv->readAccumulated();
+        ASSERT_TRUE(allFinite(accum));
+        double integral = 0.0;
+        for (int z = 0; z < resolution; ++z)
+            for (int y = 0; y < resolution; ++y)
+                for (int x = 0; x < resolution; ++x) integral += double(lpv->fluence(accum, {x, y, z}, 0)) * h * h * h;
+        std::printf("thin medium, %d^3: integrated fluence %.3f m W per W\n", resolution, integral);
+        integrals.push_back(integral);
+    }
+    EXPECT_LT(integrals[2] / integrals[0], 1.2);
+    EXPECT_GT(integrals[2] / integrals[0], 0.85);
 }
 
 TEST_F(LpvGpu, StiffMediumStaysBoundedWhereTheNaiveStepBlowsUp) {
@@ -340,9 +428,9 @@ TEST_F(LpvGpu, MultipleScatteringMatchesPathTracer) {
     const double noise = relativeL1(blockMeans(other, 8), blockMeans(all, 8));
 
     // 16 steps at 16^3: light crosses the grid once. Fewer steps cut multiple scattering short (8: total
-    // 0.62 of the reference); many more overshoot (64: 1.7), because the 2-band kinetic step carries a
-    // beam forward at ~0.4 cells per step on average (the SH lobe's spread), so light that a straight
-    // path takes out of this optically thin room lingers in the grid; the sweep below prints both.
+    // 0.63 of the reference); more settle at 1.25 (32 and 64 steps), 2-band light's bias in this
+    // optically thin room (lpv.h). The original LPV's clamped-cosine arrival, whose step scattered light
+    // that the medium does not, kept it lingering up to 1.7 at 64 steps; the sweep below prints both.
     LpvSettings settings;
     settings.resolution = 16;
     settings.iterations = 16;
@@ -351,11 +439,13 @@ TEST_F(LpvGpu, MultipleScatteringMatchesPathTracer) {
     const Image lpv = renderLpv(scene, settings, "lpv_room_ms", &lpvSeconds);
     ASSERT_TRUE(allFinite(lpv));
     const double err = relativeL1(blockMeans(lpv, 8), blockMeans(all, 8)), ratio = total(lpv) / total(all);
+    double convergedRatio = 0.0;
     for (int iterations : {8, 32, 64}) {
         settings.iterations = iterations;
         const Image sweep = renderLpv(scene, settings, "lpv_room_sweep");
+        convergedRatio = total(sweep) / total(all);
         std::printf("  %2d steps: rel. L1 (8x8 blocks) %.3f, total ratio %.3f\n", iterations,
-                    relativeL1(blockMeans(sweep, 8), blockMeans(all, 8)), total(sweep) / total(all));
+                    relativeL1(blockMeans(sweep, 8), blockMeans(all, 8)), convergedRatio);
     }
     settings.iterations = 0;
     const Image seedOnly = renderLpv(scene, settings, "lpv_room_seed_only");
@@ -363,10 +453,11 @@ TEST_F(LpvGpu, MultipleScatteringMatchesPathTracer) {
     std::printf("room 96x72, LPV 16^3 x 16 steps: rel. L1 (8x8 blocks) %.3f, total ratio %.3f, seed only %.3f; "
                 "multiple / single scattering %.3f; a 256-spp estimate differs by %.3f (reference %.1f s, LPV %.2f s)\n",
                 err, ratio, errSeed, total(all) / total(single), noise, refSeconds, lpvSeconds);
-    // Measured 0.28 and 1.06 at 1024 spp, where two 1024-spp reference estimates differ by 0.17 (8x8
+    // Measured 0.17 and 1.07 at 1024 spp, where two 1024-spp reference estimates differ by 0.17 (8x8
     // blocks): next-event estimation towards the point light has a heavy tail in this small room.
-    EXPECT_LT(err, 0.35);
+    EXPECT_LT(err, 0.25);
     EXPECT_NEAR(ratio, 1.0, 0.25);
+    EXPECT_LT(convergedRatio, 1.4);  // 64 steps: converged (1.25), no longer lingering (1.7 before)
     EXPECT_GT(errSeed, err + 0.1);  // the propagation is what gets it right
 }
 

@@ -302,18 +302,18 @@ TEST_F(LpvRsmGpu, SurfaceIndirectAgainstPathTracer) {
     std::printf("floor-wall 96x72, LPV 16^3 x 16 steps, RSM 64^2: surface indirect rel. L1 (8x8 blocks) %.3f, on the wall "
                 "%.3f; total ratio %.3f, wall mean ratio %.3f; without the RSM seed %.3f (reference %.1f s, LPV %.2f s)\n",
                 err, errWall, ratio, wallLpv / wallRef, errNoSeed, refSeconds, lpvSeconds);
-    // Measured (llvmpipe, 16 steps): whole image 2.52 and total ratio 2.23, on the wall 0.63 and a mean
-    // ratio of 0.37. The floor is the error: its reference one-bounce light is 0 (the wall it would get
-    // it from is unlit), but the 2-band kinetic step turns the floor's upward lobe into sideways lobes
-    // one step later, and those light the floor (self-illumination; the damping in lpv_surface.frag
-    // takes 3.06 -> 2.23 off the total). The wall gets the right shape but a third of the light: 16 steps
-    // at ~0.4 cells per step have not yet carried all of the floor's light the 2-6 cells across (converged,
-    // by 128 steps: 0.74 of the mean, wall error 0.35), and the open top and sides of the grid lose what
-    // the sideways lobes send there. Tolerances sit just above these.
-    EXPECT_LT(err, 3.0);
-    EXPECT_LT(ratio, 2.8);
-    EXPECT_LT(errWall, 0.75);
-    EXPECT_GT(wallLpv / wallRef, 0.25);
+    // Measured (llvmpipe, 16 steps): whole image 1.64 and total ratio 1.93, on the wall 0.40 and a mean
+    // ratio of 0.75 (32 steps: wall 0.25, mean 0.96). The floor is the error: its reference one-bounce
+    // light is 0 (the wall it would get it from is unlit), but 2-band SH cannot hold "only upwards", so
+    // the floor's upward lobe spreads into sideways lobes one step later, and those light the floor
+    // (self-illumination; the damping in lpv_surface.frag takes part of it off). With the original LPV's
+    // clamped-cosine arrival (whole image 2.52, total 2.23, wall 0.63, wall mean 0.37) the step also
+    // scattered the light sideways every cell, so the floor's light reached the wall 2-6 cells away
+    // slower and more of it went back to the floor. Tolerances sit just above these.
+    EXPECT_LT(err, 2.0);
+    EXPECT_LT(ratio, 2.3);
+    EXPECT_LT(errWall, 0.5);
+    EXPECT_GT(wallLpv / wallRef, 0.5);
     EXPECT_LT(wallLpv / wallRef, 1.25);
     EXPECT_GT(errNoSeed, 0.95);  // without the seed there is next to no indirect light
 }
