@@ -104,18 +104,30 @@ void ClusterAssigner::runPasses(unsigned workerCount, std::span<const Light> lig
     auto work = [&](unsigned w, auto& sync) {
         Worker& wk = workers_[w];
         const size_t b = std::min(n, w * per), e = std::min(n, b + per);
-        wk.spans.clear();
+        wk.spanWords = 0;
         // Counted as a difference array (+1 where a run starts, -1 past its end): O(1) per run instead of
         // per pair, then one running sum over the clusters. Unsigned wrap-around cancels exactly.
         wk.counts.assign(clusterCount + 1u, 0u);
         uint32_t* counts = wk.counts.data();
+        // Runs are appended through a local cursor: the vector only grows (geometrically, kept between
+        // frames), so the hot path is three stores, not three push_backs whose end pointer the stores to
+        // `counts` keep the compiler from holding in a register.
+        uint32_t* spanOut = wk.spans.data();
+        size_t spanAt = 0, spanCap = wk.spans.size();
         traverse(wk, b, e, [&](uint32_t light, uint32_t first, uint32_t count) {
-            wk.spans.push_back(light);
-            wk.spans.push_back(first);
-            wk.spans.push_back(count);
+            if (spanAt + 3 > spanCap) [[unlikely]] {
+                wk.spans.resize(std::max<size_t>(4096, 2 * spanCap));
+                spanOut = wk.spans.data();
+                spanCap = wk.spans.size();
+            }
+            spanOut[spanAt] = light;
+            spanOut[spanAt + 1] = first;
+            spanOut[spanAt + 2] = count;
+            spanAt += 3;
             ++counts[first];
             --counts[first + count];
         });
+        wk.spanWords = spanAt;
         uint32_t running = 0;
         for (uint32_t cl = 0; cl < clusterCount; ++cl) {
             running += counts[cl];
@@ -124,7 +136,7 @@ void ClusterAssigner::runPasses(unsigned workerCount, std::span<const Light> lig
         sync();
         uint32_t* indices = out.indices.data();
         const uint32_t* spans = wk.spans.data();
-        const size_t words = wk.spans.size();
+        const size_t words = wk.spanWords;
         for (size_t at = 0; at < words; at += 3) {
             const uint32_t light = spans[at];
             uint32_t* cursor = counts + spans[at + 1];
@@ -231,7 +243,7 @@ void ClusterAssigner::finishLists(std::span<const Light> lights, ClusterLists& o
     for (unsigned w = 0; w < workerCount; ++w) {
         // Runs come in light order: count the changes of light.
         const std::vector<uint32_t>& spans = workers_[w].spans;
-        for (size_t at = 0; at < spans.size(); at += 3) inView += at == 0 || spans[at] != spans[at - 3];
+        for (size_t at = 0; at < workers_[w].spanWords; at += 3) inView += at == 0 || spans[at] != spans[at - 3];
     }
     stats_.lightsInView = inView;
     if (out.indices.size() > indexCapacity_) dropToCapacity(lights, out);

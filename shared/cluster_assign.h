@@ -85,6 +85,7 @@ private:
         Worker(Worker&&) noexcept;
         Worker& operator=(Worker&&) noexcept;
         std::vector<uint32_t> spans;   // pass 1: (light, first cluster, count) of each run, in light order
+        size_t spanWords = 0;          // words of `spans` in use (its size is the capacity)
         std::vector<uint32_t> counts;  // per cluster (+1): run starts minus run ends, then counts, then write cursors
         std::unique_ptr<detail::BatchQueues> queues;  // the batched traversal's scratch
     };
