@@ -4,6 +4,8 @@
 #include <array>
 #include <cmath>
 #include <numbers>
+#include <cstdlib>
+#include <cstdio>
 
 #include <fmt/format.h>
 #include <glm/gtc/type_ptr.hpp>
@@ -214,6 +216,9 @@ std::unique_ptr<LightPropagationVolume> LightPropagationVolume::create(const Sce
     Bounds bounds = scene.bounds;
     for (const SceneLight& sl : scene.lights)
         if (sl.castsVolumetricShadows && sl.light.type == LightType::Spot) bounds.extend(sl.light.position);
+    if (getenv("LW_LPV_CAMERA")) bounds.extend(scene.camera.position);
+    if (const char* m = getenv("LW_LPV_MARGIN")) { float mm = float(atof(m)); bounds.min -= glm::vec3(mm); bounds.max += glm::vec3(mm); }
+    fprintf(stderr, "LPV bounds %g %g %g .. %g %g %g\n", bounds.min.x, bounds.min.y, bounds.min.z, bounds.max.x, bounds.max.y, bounds.max.z);
     const glm::vec3 extent = bounds.extent();
     const float h = std::max({extent.x, extent.y, extent.z}) / float(settings.resolution);
     r->cellSize_ = h;
