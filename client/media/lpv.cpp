@@ -4,8 +4,6 @@
 #include <array>
 #include <cmath>
 #include <numbers>
-#include <cstdlib>
-#include <cstdio>
 
 #include <fmt/format.h>
 #include <glm/gtc/type_ptr.hpp>
@@ -216,9 +214,17 @@ std::unique_ptr<LightPropagationVolume> LightPropagationVolume::create(const Sce
     Bounds bounds = scene.bounds;
     for (const SceneLight& sl : scene.lights)
         if (sl.castsVolumetricShadows && sl.light.type == LightType::Spot) bounds.extend(sl.light.position);
-    if (getenv("LW_LPV_CAMERA")) bounds.extend(scene.camera.position);
-    if (const char* m = getenv("LW_LPV_MARGIN")) { float mm = float(atof(m)); bounds.min -= glm::vec3(mm); bounds.max += glm::vec3(mm); }
-    fprintf(stderr, "LPV bounds %g %g %g .. %g %g %g\n", bounds.min.x, bounds.min.y, bounds.min.z, bounds.max.x, bounds.max.y, bounds.max.z);
+    // And the scene's viewpoints (its camera and its camera paths' keys): the medium fills space (thesis
+    // §3; the path-traced reference has no bounds either) and the gather marches view rays from the eye
+    // (thesis §3, Figure 6), but only through the grid. A camera outside the geometry looks through
+    // medium that the light leaving the geometry scatters in (the Cornell box's open front, 2.9 m in
+    // front of its camera): with the grid cut off at the geometry, that light was lost at the grid's
+    // border and that part of each view ray gathered nothing, half of the box's multiple scattering
+    // (media_eval against the path tracer: energy ratio 0.50 at 16^3 and 32^3, 1.06 and 1.01 with the
+    // camera inside the grid). The price: the grid's cells grow with the distance of the viewpoints.
+    bounds.extend(scene.camera.position);
+    for (const auto& [name, keys] : scene.cameraPaths)
+        for (const CameraKey& key : keys) bounds.extend(key.position);
     const glm::vec3 extent = bounds.extent();
     const float h = std::max({extent.x, extent.y, extent.z}) / float(settings.resolution);
     r->cellSize_ = h;

@@ -1,7 +1,8 @@
 #pragma once
 // Multiple scattering with a light propagation volume on desktop GL 4.5 compute (issue 7; thesis §3.2,
 // Paper III, after Kaplanyan and Dachsbacher 2010). A grid of cubic cells over the scene bounds (grown
-// to take in the volumetric lights, whose nearby medium scatters most) holds,
+// to take in the volumetric lights, whose nearby medium scatters most, and the scene's camera and
+// camera-path keys, whose view rays the gather marches from the eye through the medium) holds,
 // per cell and colour channel, 2-band SH (4 coefficients) of the light that has scattered at least once:
 //
 //   Seed       per volumetric spot light: single scattering in each cell, sigma_s I exp(-beta d) / d^2

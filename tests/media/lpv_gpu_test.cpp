@@ -127,6 +127,27 @@ TEST_F(LpvGpu, SceneDecidesWhatIsAllocated) {
     EXPECT_GT(lpv->gpuBytes(), 0u);
 }
 
+TEST_F(LpvGpu, GridTakesInTheViewpoints) {
+    // The medium fills space and the gather marches view rays from the eye (thesis §3): a camera, or a
+    // camera path's key, outside the geometry (the Cornell box seen through its open front) lies inside
+    // the grid, so the medium between it and the geometry carries the light that leaves the geometry.
+    Scene s = mediumCube(2.0f, glm::vec3(0.1f), glm::vec3(0.4f));
+    s.camera.position = {1.0f, 1.0f, 4.9f};
+    s.cameraPaths["orbit"] = {CameraKey{0.0f, {-1.5f, 0.5f, 1.0f}, {1.0f, 1.0f, 1.0f}}};
+    LpvSettings settings;
+    settings.resolution = 16;
+    std::string error;
+    auto lpv = LightPropagationVolume::create(s, settings, error);
+    ASSERT_NE(lpv, nullptr) << error;
+    const glm::vec3 lo = lpv->origin(), hi = lpv->origin() + glm::vec3(lpv->dims()) * lpv->cellSize();
+    for (const glm::vec3& p : {s.camera.position, s.cameraPaths["orbit"][0].position, glm::vec3(0.0f), glm::vec3(2.0f)}) {
+        EXPECT_TRUE(glm::all(glm::lessThanEqual(lo, p + 1e-4f)) && glm::all(glm::lessThanEqual(p, hi + 1e-4f)))
+            << p.x << " " << p.y << " " << p.z;
+    }
+    // The longest side (z: 0 .. 4.9 m) sets the cell size.
+    EXPECT_NEAR(lpv->cellSize(), 4.9f / 16.0f, 1e-5f);
+}
+
 TEST_F(LpvGpu, FaceConstantsPartitionTheSphere) {
     // Six faces of band 0 are the whole sphere's 2 sqrt(pi); the cosine over one face lies between the
     // cosine-weighted hemisphere (pi) and the cone of equal solid angle (pi sin^2 of its half angle).
