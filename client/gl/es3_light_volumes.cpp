@@ -31,25 +31,32 @@ void setNearest(GLenum target) {
     glTexParameteri(target, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
 }
 
-// A depth-only framebuffer over a DEPTH_COMPONENT32F texture (core ES 3.0, sampleable with NEAREST and
-// no compare mode): distance.frag writes distance / max distance as window depth.
-bool createDistanceTarget(int width, int height, Texture& depth, Framebuffer& fbo) {
+// A NEAREST-sampled texture of `format` and a framebuffer with it as its only attachment.
+bool createTextureTarget(int width, int height, GLenum format, GLenum attachment, Texture& texture, Framebuffer& fbo) {
     GLuint tex = 0;
     glGenTextures(1, &tex);
-    depth = Texture(tex);
+    texture = Texture(tex);
     glBindTexture(GL_TEXTURE_2D, tex);
-    glTexStorage2D(GL_TEXTURE_2D, 1, GL_DEPTH_COMPONENT32F, width, height);
+    glTexStorage2D(GL_TEXTURE_2D, 1, format, width, height);
     setNearest(GL_TEXTURE_2D);
     glBindTexture(GL_TEXTURE_2D, 0);
     GLuint fb = 0;
     glGenFramebuffers(1, &fb);
     fbo = Framebuffer(fb);
     glBindFramebuffer(GL_FRAMEBUFFER, fb);
-    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, tex, 0);
-    const GLenum none = GL_NONE;
-    glDrawBuffers(1, &none);
-    glReadBuffer(GL_NONE);
+    glFramebufferTexture2D(GL_FRAMEBUFFER, attachment, GL_TEXTURE_2D, tex, 0);
+    if (attachment == GL_DEPTH_ATTACHMENT) {
+        const GLenum none = GL_NONE;
+        glDrawBuffers(1, &none);
+        glReadBuffer(GL_NONE);
+    }
     return glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
+}
+
+// A depth-only framebuffer over a DEPTH_COMPONENT32F texture (core ES 3.0, sampleable with NEAREST and
+// no compare mode): distance.frag writes distance / max distance as window depth.
+bool createDistanceTarget(int width, int height, Texture& depth, Framebuffer& fbo) {
+    return createTextureTarget(width, height, GL_DEPTH_COMPONENT32F, GL_DEPTH_ATTACHMENT, depth, fbo);
 }
 
 void drawDistances(GLuint program, const glm::mat4& clipFromWorld, const glm::vec3& origin, float maxDistance, const SceneMesh& mesh) {
@@ -175,19 +182,7 @@ bool Es3LightVolumes::ensureTargets(int width, int height) {
     width_ = width;
     height_ = height;
     if (!createDistanceTarget(width, height, sceneDistance_, sceneFramebuffer_)) return false;
-    GLuint tex = 0;
-    glGenTextures(1, &tex);
-    airlight_ = Texture(tex);
-    glBindTexture(GL_TEXTURE_2D, tex);
-    glTexStorage2D(GL_TEXTURE_2D, 1, halfFloat_ ? GL_RGBA16F : GL_RGBA32F, width, height);
-    setNearest(GL_TEXTURE_2D);
-    glBindTexture(GL_TEXTURE_2D, 0);
-    GLuint fb = 0;
-    glGenFramebuffers(1, &fb);
-    airlightFramebuffer_ = Framebuffer(fb);
-    glBindFramebuffer(GL_FRAMEBUFFER, fb);
-    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, tex, 0);
-    return glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
+    return createTextureTarget(width, height, halfFloat_ ? GL_RGBA16F : GL_RGBA32F, GL_COLOR_ATTACHMENT0, airlight_, airlightFramebuffer_);
 }
 
 void Es3LightVolumes::renderSceneDistance(const Camera& camera, const SceneMesh& mesh, int width, int height) {
