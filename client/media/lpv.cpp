@@ -23,6 +23,11 @@ constexpr double kBand0Energy = 3.5449077018110318;
 constexpr float kMaxOcclusion = 1.0f;
 // The shadow map's frustum is cut at 80 degrees off the axis (volumetric_renderer.cpp); the RSM shares it.
 constexpr float kMaxHalfAngleRadians = 1.3963f;
+// Band 0 of the flux a wall takes, over that of an open face: the light crossing a plane is the
+// cosine-weighted hemisphere, pi Y00 = 0.886 per unit band 0 (lpv_surface.frag's irradiance), where
+// the face's sixth of the sphere holds only 4 pi / 6 Y00 = 0.591 (LpvFaceConstants::a); band 1 is the
+// same for both (2 pi / 3 Y1 = b). See lpv_propagate.comp.
+constexpr double kCoveredBand0 = 1.5;
 // 1 / sqrt(3 pi): band 1 of a clamped-cosine lobe of unit energy (the original LPV's arriving flux, kept
 // for the naive baseline).
 constexpr double kLobeBand1 = 0.32573500793527993;
@@ -57,8 +62,15 @@ int groups(int n) { return (n + kGroup - 1) / kGroup; }
 // Triangles are cut into sub-triangles no longer than h / 16 on a side, each counted at its centroid:
 // a wall's faces get their area to ~2 % (the centroids' lattice does not line up with the cells'),
 // tests/media check it.
-std::array<std::vector<glm::vec4>, 2> voxelise(const Scene& scene, glm::ivec3 dims, glm::vec3 origin, float h) {
-    const size_t cells = size_t(dims.x) * dims.y * dims.z;
+// The grid's border faces are kept too (a wall on the border, the fog hall's north wall and, at 32^3,
+// its floor): the volumes have one texel more per axis, cell c at texel c + 1, so that texel 0 along
+// axis k holds the border face below cell 0 (the +e_k face of cell -1) and the last cell's +e_k face
+// is the upper border. No light crosses a border face, what leaves through it is lost: the open face's
+// flux where the border lies in open medium (the grid holds none beyond it), the flux a wall takes
+// where a wall covers it (lpv_propagate.comp).
+std::array<std::vector<glm::vec4>, 4> voxelise(const Scene& scene, glm::ivec3 dims, glm::vec3 origin, float h) {
+    const glm::ivec3 texels = dims + 1;
+    const size_t cells = size_t(texels.x) * texels.y * texels.z;
     std::array<std::vector<glm::vec4>, 2> covered{std::vector<glm::vec4>(cells, glm::vec4(0.0f)),
                                                   std::vector<glm::vec4>(cells, glm::vec4(0.0f))};
     // projected[k] = a n_k; backPlus[k] / backMinus[k]: the share of the object's +e_k- / -e_k-facing
@@ -69,8 +81,11 @@ std::array<std::vector<glm::vec4>, 2> voxelise(const Scene& scene, glm::ivec3 di
             glm::vec3 shifted = g;
             shifted[k] -= 0.5f;
             const glm::ivec3 cell = glm::ivec3(glm::floor(shifted));
-            if (glm::any(glm::lessThan(cell, glm::ivec3(0))) || glm::any(glm::greaterThanEqual(cell, dims))) continue;
-            const size_t i = (size_t(cell.z) * dims.y + size_t(cell.y)) * dims.x + size_t(cell.x);
+            glm::ivec3 lowest(0);
+            lowest[k] = -1;  // the border face below cell 0
+            if (glm::any(glm::lessThan(cell, lowest)) || glm::any(glm::greaterThanEqual(cell, dims))) continue;
+            const glm::ivec3 t = cell + 1;
+            const size_t i = (size_t(t.z) * texels.y + size_t(t.y)) * texels.x + size_t(t.x);
             const float a = std::abs(projected[k]);
             if (projected[k] < 0.0f) {  // faces -e_k: the front for light towards +e_k
                 covered[0][i][k] += a;
@@ -130,7 +145,45 @@ std::array<std::vector<glm::vec4>, 2> voxelise(const Scene& scene, glm::ivec3 di
     }
     for (std::vector<glm::vec4>& side : covered)
         for (glm::vec4& v : side) v = glm::min(glm::vec4(glm::vec3(v) / (h * h), 0.0f), glm::vec4(kMaxOcclusion));
-    return covered;
+    // The gather's blockers (lpv_gather.frag), cell c at texel c + 1: xyz the covered share of c's +e_k
+    // faces either way (the larger of the two directions), w 1 where any of the 12 inner faces of the
+    // 2 x 2 x 2 cells from c up (its trilinear stencil with lower corner c) is covered, else 0: there
+    // it takes the plain trilinear lookup.
+    auto texel = [&](glm::ivec3 c) { return (size_t(c.z + 1) * texels.y + size_t(c.y + 1)) * texels.x + size_t(c.x + 1); };
+    std::vector<glm::vec4> gather(cells, glm::vec4(0.0f));
+    for (size_t i = 0; i < cells; ++i) gather[i] = glm::vec4(glm::max(glm::vec3(covered[0][i]), glm::vec3(covered[1][i])), 0.0f);
+    for (int z = 0; z < dims.z; ++z)
+        for (int y = 0; y < dims.y; ++y)
+            for (int x = 0; x < dims.x; ++x) {
+                const glm::ivec3 lo(x, y, z), hi = glm::min(lo + 1, dims - 1);
+                float any = 0.0f;
+                for (int k = 0; k < 3; ++k) {
+                    if (hi[k] == lo[k]) continue;  // no face inside the stencil along k
+                    for (int b = 0; b < 4; ++b) {
+                        glm::ivec3 a = lo;
+                        const int u = (k + 1) % 3, v = (k + 2) % 3;
+                        a[u] = (b & 1) ? hi[u] : lo[u];
+                        a[v] = (b & 2) ? hi[v] : lo[v];
+                        any = std::max(any, gather[texel(a)][k]);
+                    }
+                }
+                gather[texel(lo)].w = any > 0.0f ? 1.0f : 0.0f;
+            }
+    // The propagation's covered shares of each cell's -e_k faces for light leaving it through them
+    // (covered[1] of the cell below along k), so that a sender's six faces take two loads
+    // (lpv_propagate.comp); xyz per axis, at the cell's own texel.
+    std::vector<glm::vec4> leavingMinus(cells, glm::vec4(0.0f));
+    for (int z = 0; z < dims.z; ++z)
+        for (int y = 0; y < dims.y; ++y)
+            for (int x = 0; x < dims.x; ++x) {
+                const glm::ivec3 c(x, y, z);
+                for (int k = 0; k < 3; ++k) {
+                    glm::ivec3 below = c;
+                    below[k] -= 1;  // texel of the face below c along k (texel 0: the border)
+                    leavingMinus[texel(c)][k] = covered[1][texel(below)][k];
+                }
+            }
+    return {std::move(covered[0]), std::move(covered[1]), std::move(gather), std::move(leavingMinus)};
 }
 
 bool createVolume(gl::Texture& t, GLenum format, glm::ivec3 size) {
@@ -251,14 +304,16 @@ std::unique_ptr<LightPropagationVolume> LightPropagationVolume::create(const Sce
     const glm::ivec3 stacked(r->dims_.x, r->dims_.y, 3 * r->dims_.z);
     static_assert(sizeof(glm::vec4) == 16, "RGBA32F texel: band 0 + 3 band-1 coefficients of one channel");
     if (!createVolume(r->state_[0], GL_RGBA32F, stacked) || !createVolume(r->state_[1], GL_RGBA32F, stacked) ||
-        !createVolume(r->accum_, GL_RGBA32F, stacked) || !createVolume(r->occlusion_[0], GL_RGBA32F, r->dims_) ||
-        !createVolume(r->occlusion_[1], GL_RGBA32F, r->dims_)) {
+        !createVolume(r->accum_, GL_RGBA32F, stacked) || !createVolume(r->occlusion_[0], GL_RGBA32F, r->dims_ + 1) ||
+        !createVolume(r->occlusion_[1], GL_RGBA32F, r->dims_ + 1) || !createVolume(r->leavingMinus_, GL_RGBA32F, r->dims_ + 1) ||
+        !createVolume(r->gatherBlockers_, GL_RGBA8, r->dims_ + 1)) {
         error = "LPV volume textures could not be created";
         return nullptr;
     }
-    const std::array<std::vector<glm::vec4>, 2> occ = voxelise(scene, r->dims_, r->origin_, h);
-    for (int d = 0; d < 2; ++d)
-        glTextureSubImage3D(r->occlusion_[d].handle(), 0, 0, 0, 0, r->dims_.x, r->dims_.y, r->dims_.z, GL_RGBA, GL_FLOAT,
+    const std::array<std::vector<glm::vec4>, 4> occ = voxelise(scene, r->dims_, r->origin_, h);
+    const gl::Texture* volumes[4] = {&r->occlusion_[0], &r->occlusion_[1], &r->gatherBlockers_, &r->leavingMinus_};
+    for (int d = 0; d < 4; ++d)
+        glTextureSubImage3D(volumes[d]->handle(), 0, 0, 0, 0, r->dims_.x + 1, r->dims_.y + 1, r->dims_.z + 1, GL_RGBA, GL_FLOAT,
                             occ[d].data());
     GLuint vaos[2] = {};
     glCreateVertexArrays(2, vaos);
@@ -305,8 +360,10 @@ std::unique_ptr<LightPropagationVolume> LightPropagationVolume::create(const Sce
 
 size_t LightPropagationVolume::gpuBytes() const {
     const size_t cells = size_t(dims_.x) * dims_.y * dims_.z;
+    const size_t occlusionTexels = size_t(dims_.x + 1) * size_t(dims_.y + 1) * size_t(dims_.z + 1);  // border faces too
     const size_t rsmTexels = size_t(settings_.rsmSize) * size_t(settings_.rsmSize);
-    return cells * (3 * 16 * 3 + 2 * 16) + size_t(sceneVertexCount_) * sizeof(SurfaceVertex) + rsms_.size() * rsmTexels * (3 * 16 + 4);
+    return cells * 3 * 16 * 3 + occlusionTexels * (3 * 16 + 4) + size_t(sceneVertexCount_) * sizeof(SurfaceVertex) +
+           rsms_.size() * rsmTexels * (3 * 16 + 4);
 }
 
 void LightPropagationVolume::clear() {
@@ -387,9 +444,14 @@ void LightPropagationVolume::propagate(int steps) {
     glProgramUniform1f(p, loc(p, "uArriveBand1"),
                        settings_.integrator == LpvIntegrator::Exponential ? 0.5f / k.b : float(kLobeBand1));
     glProgramUniform1i(p, loc(p, "uPositive"), settings_.integrator == LpvIntegrator::Exponential);
+    // A covered face takes the light a wall meets (lpv_propagate.comp); the naive baseline keeps the
+    // original LPV's face flux.
+    glProgramUniform1f(p, loc(p, "uCoveredBand0"),
+                       settings_.integrator == LpvIntegrator::Exponential ? float(kCoveredBand0) : 1.0f);
     glBindImageTexture(2, accum_.handle(), 0, GL_TRUE, 0, GL_READ_WRITE, GL_RGBA32F);
     glBindImageTexture(3, occlusion_[0].handle(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_RGBA32F);
     glBindImageTexture(4, occlusion_[1].handle(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_RGBA32F);
+    glBindImageTexture(5, leavingMinus_.handle(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_RGBA32F);
     glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_TEXTURE_UPDATE_BARRIER_BIT);
     for (int s = 0; s < steps; ++s) {
         glBindImageTexture(0, state_[current_].handle(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_RGBA32F);
@@ -557,8 +619,11 @@ void LightPropagationVolume::renderMediumScattering(const VolumetricRenderer& vo
     glProgramUniform1i(p, loc(p, "uSteps"), settings_.gatherSteps);
     glProgramUniform1i(p, loc(p, "uSceneDistance"), 0);
     glProgramUniform1i(p, loc(p, "uAccum"), 1);
+    // The blockers keep the lookups on the view ray's side of the walls (lpv_gather.frag).
+    glProgramUniform1i(p, loc(p, "uBlockers"), 2);
     glBindTextureUnit(0, volumes.sceneDistanceTexture());
     glBindTextureUnit(1, accum_.handle());
+    glBindTextureUnit(2, gatherBlockers_.handle());
     glBindVertexArray(emptyVao_.handle());
     glDrawArrays(GL_TRIANGLES, 0, 3);
     glDisable(GL_BLEND);
@@ -576,9 +641,16 @@ std::vector<glm::vec4> LightPropagationVolume::readAccumulated() const {
     return out;
 }
 
-std::vector<glm::vec4> LightPropagationVolume::readOcclusion(int direction) const {
+std::vector<glm::vec4> LightPropagationVolume::readOcclusion(int direction, bool lowerBorder) const {
+    const glm::ivec3 t = dims_ + 1;
+    std::vector<glm::vec4> all(size_t(t.x) * t.y * t.z);
+    glGetTextureImage(occlusion_[direction == 0 ? 0 : 1].handle(), 0, GL_RGBA, GL_FLOAT, GLsizei(all.size() * 16), all.data());
+    if (lowerBorder) return all;
     std::vector<glm::vec4> out(size_t(dims_.x) * dims_.y * dims_.z);
-    glGetTextureImage(occlusion_[direction == 0 ? 0 : 1].handle(), 0, GL_RGBA, GL_FLOAT, GLsizei(out.size() * 16), out.data());
+    for (int z = 0; z < dims_.z; ++z)
+        for (int y = 0; y < dims_.y; ++y)
+            for (int x = 0; x < dims_.x; ++x)
+                out[(size_t(z) * dims_.y + y) * dims_.x + x] = all[(size_t(z + 1) * t.y + size_t(y + 1)) * t.x + size_t(x + 1)];
     return out;
 }
 

@@ -11,7 +11,8 @@
 //              with exponential absorption/scattering (lpv_propagate.comp), consistent with the
 //              transport equation (below); every step's state is summed into the accumulated volume
 //   Gather     ray march of the accumulated volume along view rays: multiple scattering in the medium
-//              (lpv_gather.frag), added like the single-scattering passes
+//              (lpv_gather.frag), added like the single-scattering passes; its lookups interpolate
+//              only between cells on the view ray's side of the blockers (below)
 //
 // Units. One step is the time light needs to cross a cell, h / c. Seeds are power per volume [W/m^3];
 // after the steps the fluence is phi = h * sum_k E_k [W/m^2], E the state's energy 2 sqrt(pi) band 0.
@@ -52,7 +53,22 @@
 // flux crossing the face in that direction is removed. A closed object stops light once, at its near
 // side (lpv.cpp says why counting both sides made the blockers depend on the resolution). Surfaces do
 // not reflect the LPV's own light: the bounce they give is the one the RSM seed below carries (one
-// diffuse bounce of the spot light, as in Paper III).
+// diffuse bounce of the spot light, as in Paper III). A covered face takes the light that meets a
+// wall, the cosine-weighted hemisphere (phi / 4 per unit area and time, Marshak's partial current),
+// not the open face's sixth of the sphere (phi / 6), which kept a third of it in the medium beside the
+// walls (lpv_propagate.comp); the border faces of the grid are voxelised too, so a wall on the border
+// takes its light as well. The gather does not interpolate across covered faces: trilinear lookups
+// read up to a cell past a wall, the light on its other side (lpv_gather.frag).
+//
+// Thin media (the fog hall, beta 0.1 / m). Measured against the path tracer (media_eval; a split of
+// its paths by where the light first scatters, and a Monte Carlo estimate of the fluence per cell):
+// the walls hold (with the window closed, the light scattered outside the hall puts 3-7 % of what it
+// puts in through the window into the hall's cells), and the light scattered outside the hall that
+// comes in through the window is 0.28 of the hall's multiple scattering in the reference, 0.34 (16^3)
+// and 0.25 (32^3) in the LPV. What remains is 2-band light in a thin medium: it cannot stream like a
+// beam (a beam sends half its light to the side faces every step), so light lingers; the fluence is
+// 1.2-1.4x the Monte Carlo estimate's in the middle of the hall and 1.4-1.7x within half a metre of its
+// walls (tests/media: ThinMediumFluenceDoesNotGrowWithResolution, ThinHallMatchesPathTracer).
 //
 // Surface bounce (thesis §3.2, Paper III, Kaplanyan and Dachsbacher 2010): per volumetric spot light a
 // reflective shadow map from the light's shadow-map frustum (its clip transform, at its own, smaller
@@ -136,8 +152,9 @@ public:
     std::vector<glm::vec4> readState() const;
     std::vector<glm::vec4> readAccumulated() const;
     // Per cell: covered share of its +x, +y, +z faces for light crossing them towards +x, +y, +z
-    // (direction 0) or towards -x, -y, -z (direction 1); w unused.
-    std::vector<glm::vec4> readOcclusion(int direction = 0) const;
+    // (direction 0) or towards -x, -y, -z (direction 1); w unused. With lowerBorder, the whole
+    // (dims + 1)^3 volume, cell c at c + 1 and the border faces below cell 0 at index 0 (lpv.cpp).
+    std::vector<glm::vec4> readOcclusion(int direction = 0, bool lowerBorder = false) const;
     // RSM of volumetric light `light` (tests): attachment 0 position (w = 1 lit), 1 normal, 2 reflected
     // flux [W] per texel; rsmSize^2 texels, row-major.
     std::vector<glm::vec4> readReflectiveShadowMap(size_t light, int attachment) const;
@@ -163,6 +180,8 @@ private:
     };
     gl::Program seedProgram_, propagateProgram_, gatherProgram_, rsmProgram_, injectProgram_, surfaceProgram_;
     gl::Texture state_[2], accum_, occlusion_[2];  // occlusion_[d]: blockers for light towards +e_k (0), -e_k (1)
+    gl::Texture leavingMinus_;                     // occlusion_[1] at the cell whose -e_k faces they are (lpv.cpp)
+    gl::Texture gatherBlockers_;                   // RGBA8: the gather's, either way, and its stencils' flags (lpv.cpp)
     gl::VertexArray emptyVao_, sceneVao_;
     gl::Buffer sceneVertices_;
     GLsizei sceneVertexCount_ = 0;

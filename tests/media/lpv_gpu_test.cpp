@@ -258,6 +258,40 @@ TEST_F(LpvGpu, WallVoxelisedIntoFacesBlocksTheFlux) {
     EXPECT_LE(nearWalled, nearOpen);  // blockers absorb (the bounce is the RSM seed's): they never add light
 }
 
+TEST_F(LpvGpu, WallTakesThePartialCurrentOfAnIsotropicField) {
+    // Light in a cell beside a wall, isotropic, in vacuum: in one step of h / c the light that crosses
+    // the wall's plane, and so meets the wall, is the cosine-weighted hemisphere, phi / 4 per unit area
+    // (Marshak's partial current): a quarter of the cell's light. The open face's flux, the light in the
+    // face's sixth of the sphere, is 1/6, and a wall that took only that kept a third of what meets it
+    // in the medium beside it (lpv_propagate.comp). The no-gain scale gives 1.5 / 6.5 = 0.23.
+    Scene s = mediumCube(16.0f, glm::vec3(0.0f), glm::vec3(0.0f));
+    addQuad(s, {9.0f, -1.0f, -1.0f}, {0.0f, 18.0f, 0.0f}, {0.0f, 0.0f, 18.0f});
+    s.bounds = Bounds{};
+    s.bounds.extend(glm::vec3(0.0f));
+    s.bounds.extend(glm::vec3(16.0f));
+    LpvSettings settings;
+    settings.resolution = 16;
+    std::string error;
+    auto lpv = LightPropagationVolume::create(s, settings, error);
+    ASSERT_NE(lpv, nullptr) << error;
+    lpv->seedPoint(glm::vec3(8.5f), glm::vec3(1.0f));
+    const double e0 = band0Sum(lpv->readState(), false);
+    lpv->propagate(1);
+    const double taken = 1.0 - band0Sum(lpv->readState(), false) / e0;
+    std::printf("wall beside an isotropic cell: takes %.4f of its light in one step\n", taken);
+    EXPECT_NEAR(taken, 0.25, 0.025);
+    // Still positive and never gaining: the weight only moves light towards the wall.
+    double previous = band0Sum(lpv->readState(), false);
+    for (int step = 0; step < 12; ++step) {
+        lpv->propagate(1);
+        const std::vector<glm::vec4> state = lpv->readState();
+        const double e = band0Sum(state, false);
+        EXPECT_LE(e, previous * (1.0 + 1e-6)) << "step " << step;
+        EXPECT_NEAR(band0Sum(state, true), e, 1e-6 * e0) << "negative band 0";
+        previous = e;
+    }
+}
+
 TEST_F(LpvGpu, ClosedObjectBlocksOnceWhateverTheResolution) {
     // A closed 2 m box (outward normals, one mesh) stops light along +x at its near side only: its
     // blockers for that direction add up to its 4 m^2 silhouette at h = 1 m and at h = 0.5 m, where
@@ -417,6 +451,130 @@ Image renderLpv(const Scene& scene, const LpvSettings& settings, const std::stri
     return image;
 }
 
+// A spot light far from everything the tests below look at, only so that VolumetricRenderer (the scene
+// distance the gather stops at) has a volumetric light; those tests seed the LPV themselves.
+void addIdleSpot(Scene& s, const glm::vec3& position) {
+    SceneLight sl;
+    sl.name = "idle";
+    sl.castsVolumetricShadows = true;
+    sl.light.type = LightType::Spot;
+    sl.light.position = position;
+    sl.light.direction = {0.0f, -1.0f, 0.0f};
+    sl.light.intensity = glm::vec3(1.0f);
+    sl.light.rangeMeters = 1.0f;
+    sl.light.cosOuter = std::cos(0.1f);
+    sl.light.cosInner = std::cos(0.05f);
+    s.lights.push_back(sl);
+}
+
+TEST_F(LpvGpu, GatherReadsNoLightBehindAWall) {
+    // A wall across a 16 m cube of medium (h = 1 m) at offsets -0.4 .. 0.4 cells from the face its
+    // blocker goes to (x = 9), light seeded a cell in front of it. Seen from behind, the medium holds
+    // only what the blockers let through; trilinear lookups read the lit cells up to a cell beyond the
+    // face, and a wall in the near half of its cell (x = 8.6) put the last 0.4 m of every view ray into
+    // the lit cell 8 (lpv_gather.frag). Against the same rays on the lit side, looking at the wall.
+    for (float offset : {-0.4f, -0.2f, 0.0f, 0.2f, 0.4f}) {
+        const float wallX = 9.0f + offset;
+        Scene s = mediumCube(16.0f, glm::vec3(0.01f), glm::vec3(0.1f));
+        addQuad(s, {wallX, -1.0f, -1.0f}, {0.0f, 18.0f, 0.0f}, {0.0f, 0.0f, 18.0f});
+        s.bounds = Bounds{};
+        s.bounds.extend(glm::vec3(0.0f));
+        s.bounds.extend(glm::vec3(16.0f));
+        addIdleSpot(s, glm::vec3(0.5f));
+        std::string error;
+        VolumetricSettings vs;
+        vs.shadowMapSize = 64;
+        auto volumes = VolumetricRenderer::create(s, vs, error);
+        ASSERT_NE(volumes, nullptr) << error;
+        LpvSettings settings;
+        settings.resolution = 16;
+        auto lpv = LightPropagationVolume::create(s, settings, error);
+        ASSERT_NE(lpv, nullptr) << error;
+        ASSERT_NEAR(lpv->cellSize(), 1.0f, 1e-5f);
+        lpv->seedPoint(glm::vec3(wallX - 1.3f, 8.5f, 8.5f), glm::vec3(1.0f));
+        lpv->propagate(16);
+        gl::RenderTarget target = gl::RenderTarget::create(kWidth, kHeight, true, error);
+        ASSERT_TRUE(target && target.isFloat()) << error;
+        double seen[2] = {};
+        for (int side = 0; side < 2; ++side) {
+            Camera camera;
+            camera.position = glm::vec3(side == 0 ? 14.5f : 2.5f, 8.5f, 8.5f);
+            camera.target = glm::vec3(wallX, 8.5f, 8.5f);
+            camera.yfovRadians = 1.0f;
+            const float zero[4] = {0, 0, 0, 0};
+            glClearNamedFramebufferfv(target.framebuffer(), GL_COLOR, 0, zero);
+            volumes->renderSceneDistance(camera, kWidth, kHeight);
+            lpv->renderMediumScattering(*volumes, camera, target.framebuffer(), kWidth, kHeight);
+            const Image image = target.readLinear();
+            ASSERT_TRUE(allFinite(image));
+            seen[side] = total(image);
+        }
+        ASSERT_GT(seen[1], 0.0);
+        std::printf("wall at x = %.1f: medium seen behind it / in front of it %.4f\n", wallX, seen[0] / seen[1]);
+        EXPECT_LT(seen[0], 0.02 * seen[1]) << "wall at x = " << wallX;
+    }
+}
+
+TEST_F(LpvGpu, ThinHallMatchesPathTracer) {
+    // A closed 12 x 6 x 8 m hall of thin medium (the fog hall's: beta 0.1 / m, optical thickness ~1
+    // across) lit by a spot under its ceiling, against the path tracer's multiple scattering. Most light
+    // meets a wall before it scatters again, so how much of it a wall takes decides the result: with the
+    // open face's flux (a wall took 2/3 of an isotropic field's partial current, lpv_propagate.comp)
+    // the converged LPV was 1.47x (16^3) and 1.62x (32^3) the reference's total; measured now 1.39x and
+    // 1.55x (8x8-block rel. L1 0.48 -> 0.40, 0.62 -> 0.56). The rest is 2-band light in a thin medium,
+    // which lingers because it cannot stream like a beam (lpv.h): the bounds say so, they do not hide it.
+    Scene s;
+    s.name = "thin-hall";
+    s.materials.push_back(Material{});
+    const glm::vec3 size(12.0f, 6.0f, 8.0f);
+    addQuad(s, {0, 0, 0}, {0, 0, size.z}, {size.x, 0, 0});            // floor, facing +y
+    addQuad(s, {0, size.y, 0}, {size.x, 0, 0}, {0, 0, size.z});       // ceiling, -y
+    addQuad(s, {0, 0, 0}, {size.x, 0, 0}, {0, size.y, 0});            // z = 0, +z
+    addQuad(s, {0, 0, size.z}, {0, size.y, 0}, {size.x, 0, 0});       // z = 8, -z
+    addQuad(s, {0, 0, 0}, {0, size.y, 0}, {0, 0, size.z});            // x = 0, +x
+    addQuad(s, {size.x, 0, 0}, {0, 0, size.z}, {0, size.y, 0});       // x = 12, -x
+    SceneLight sl;
+    sl.name = "spot";
+    sl.castsVolumetricShadows = true;
+    sl.light.type = LightType::Spot;
+    sl.light.position = {3.0f, 5.5f, 4.0f};
+    sl.light.direction = glm::normalize(glm::vec3(0.5f, -1.0f, 0.0f));
+    sl.light.intensity = glm::vec3(100.0f);
+    sl.light.rangeMeters = 30.0f;
+    sl.light.cosOuter = std::cos(0.35f);
+    sl.light.cosInner = std::cos(0.3f);
+    s.lights.push_back(sl);
+    s.medium = Medium{glm::vec3(0.02f), glm::vec3(0.08f), 0.0f};
+    s.camera.position = {11.0f, 1.6f, 7.0f};
+    s.camera.target = {3.0f, 2.5f, 2.0f};
+    s.camera.yfovRadians = 1.1f;
+    const EmbreeScene embree(s);
+    reference::MediaPathSettings ps;
+    ps.width = kWidth;
+    ps.height = kHeight;
+    ps.samplesPerPixel = 256;
+    ps.surfaces = reference::SurfacePaths::None;
+    ps.seed = 3;
+    Image all = reference::renderMediaPaths(s, embree, s.lightsAt(0.0), s.camera, ps);
+    ps.maxScatterEvents = 1;
+    const Image single = reference::renderMediaPaths(s, embree, s.lightsAt(0.0), s.camera, ps);
+    for (size_t i = 0; i < all.pixels.size(); ++i) all.pixels[i] -= single.pixels[i];
+    ASSERT_GT(total(all), 0.0);
+    for (int resolution : {16, 32}) {
+        LpvSettings settings;
+        settings.resolution = resolution;
+        settings.iterations = 4 * resolution;  // converged: the light crosses the hall several times
+        settings.rsmSeed = false;
+        const Image lpv = renderLpv(s, settings, "lpv_thin_hall_ms");
+        ASSERT_TRUE(allFinite(lpv));
+        const double ratio = total(lpv) / total(all), err = relativeL1(blockMeans(lpv, 8), blockMeans(all, 8));
+        std::printf("thin hall, LPV %d^3 x %d steps: total ratio %.3f, rel. L1 (8x8 blocks) %.3f\n", resolution,
+                    settings.iterations, ratio, err);
+        EXPECT_LT(ratio, 1.6) << resolution;
+        EXPECT_GT(ratio, 0.8) << resolution;
+    }
+}
+
 TEST_F(LpvGpu, MultipleScatteringMatchesPathTracer) {
     const Scene scene = roomScene();
     const EmbreeScene embree(scene);
@@ -449,9 +607,10 @@ TEST_F(LpvGpu, MultipleScatteringMatchesPathTracer) {
     const double noise = relativeL1(blockMeans(other, 8), blockMeans(all, 8));
 
     // 16 steps at 16^3: light crosses the grid once. Fewer steps cut multiple scattering short (8: total
-    // 0.63 of the reference); more settle at 1.25 (32 and 64 steps), 2-band light's bias in this
-    // optically thin room (lpv.h). The original LPV's clamped-cosine arrival, whose step scattered light
-    // that the medium does not, kept it lingering up to 1.7 at 64 steps; the sweep below prints both.
+    // 0.61 of the reference); more settle at 1.16 (32 and 64 steps; 1.25 while walls took only the open
+    // face's flux, lpv_propagate.comp), 2-band light's bias in this optically thin room (lpv.h). The
+    // original LPV's clamped-cosine arrival, whose step scattered light that the medium does not, kept
+    // it lingering up to 1.7 at 64 steps; the sweep below prints both.
     LpvSettings settings;
     settings.resolution = 16;
     settings.iterations = 16;
@@ -474,11 +633,12 @@ TEST_F(LpvGpu, MultipleScatteringMatchesPathTracer) {
     std::printf("room 96x72, LPV 16^3 x 16 steps: rel. L1 (8x8 blocks) %.3f, total ratio %.3f, seed only %.3f; "
                 "multiple / single scattering %.3f; a 256-spp estimate differs by %.3f (reference %.1f s, LPV %.2f s)\n",
                 err, ratio, errSeed, total(all) / total(single), noise, refSeconds, lpvSeconds);
-    // Measured 0.17 and 1.07 at 1024 spp, where two 1024-spp reference estimates differ by 0.17 (8x8
-    // blocks): next-event estimation towards the point light has a heavy tail in this small room.
+    // Measured 0.145 and 1.03 at 1024 spp (0.17 and 1.07 before the walls took the light that meets
+    // them and the gather stopped reading across them), where two 1024-spp reference estimates differ
+    // by 0.17 (8x8 blocks): next-event estimation towards the point light has a heavy tail here.
     EXPECT_LT(err, 0.25);
     EXPECT_NEAR(ratio, 1.0, 0.25);
-    EXPECT_LT(convergedRatio, 1.4);  // 64 steps: converged (1.25), no longer lingering (1.7 before)
+    EXPECT_LT(convergedRatio, 1.4);  // 64 steps: converged (1.16), no longer lingering (1.7 before)
     EXPECT_GT(errSeed, err + 0.1);  // the propagation is what gets it right
 }
 

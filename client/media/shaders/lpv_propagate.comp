@@ -15,7 +15,7 @@
 // 1 - uStream of each cell stays put: in a stiff cell light scatters many times before it crosses the
 // cell, and moving all of it one cell per step would diffuse it as if the mean free path were the cell
 // size (see lpv.h for the rate). Fuzzy blockers (uOcclusionPlus/Minus, thesis §3.2) on the face between
-// two cells take their share of the flux crossing it in its direction.
+// two cells take their share of the flux crossing it in its direction, the flux a wall meets (outflow).
 //
 // The medium acts per step of length h (radiative transfer equation, thesis §3, Arvo 1993): band 0
 // times uKeepBand0, band 1 times uKeepBand1. With the exponential integrator these are exp(-sigma_a h)
@@ -31,6 +31,9 @@ layout(rgba32f, binding = 2) uniform image3D uAccum;
 // towards -e_k (uOcclusionMinus).
 layout(rgba32f, binding = 3) uniform readonly image3D uOcclusionPlus;
 layout(rgba32f, binding = 4) uniform readonly image3D uOcclusionMinus;
+// uOcclusionMinus moved to the cell whose -e_k faces they are: per cell, the covered share of its -x,
+// -y, -z faces for light leaving it through them.
+layout(rgba32f, binding = 5) uniform readonly image3D uLeavingMinus;
 uniform ivec3 uDims;
 uniform vec3 uStream;
 uniform vec3 uKeepBand0;
@@ -39,14 +42,35 @@ uniform float uFaceA;
 uniform float uFaceB;
 uniform float uArriveBand1;
 uniform int uPositive;  // 0: the naive baseline's linear flux, neither clamped nor scaled
+uniform float uCoveredBand0;  // band-0 weight of the flux into a covered face (lpv.cpp: kCoveredBand0; 1 naive)
 
 const ivec3 kFaces[6] = ivec3[6](ivec3(1, 0, 0), ivec3(-1, 0, 0), ivec3(0, 1, 0), ivec3(0, -1, 0), ivec3(0, 0, 1), ivec3(0, 0, -1));
 
 // Flux leaving a cell with SH `sh` through face `face`, after the clamp and the no-gain scale.
-float outflow(vec4 sh, int face) {
+//
+// Walls take the light that meets them. The flux through an open face is the light in that face's
+// sixth of the sphere, band 0 uFaceA = 4 pi / 6 Y00: the rest of the light moving towards the face
+// leaves through the side faces and reaches the same plane from the next cell. A wall does not
+// give it back: everything in the hemisphere facing it meets it within a few cells, cosine-weighted,
+// band 0 pi Y00 = 1.5 uFaceA (the irradiance of lpv_surface.frag), band 1 the same uFaceB. So the
+// covered share of a face takes its flux with band 0 weighted by uCoveredBand0 = 1.5, and the no-gain
+// scale takes the difference from the cell's other faces. With the open face's flux, a wall took 2/3
+// of the light of an isotropic field that it takes (Marshak's partial current, phi / 4 per unit area
+// and time, against phi / 6): the light stayed in the medium beside the walls, and in a thin medium,
+// where most light meets a wall before it scatters again, the fluence within half a metre of the fog
+// hall's walls came out 1.97x (16^3) and 1.54x (32^3) a Monte Carlo estimate's, 1.2-1.4x in its middle
+// (1.71x and 1.37x with the wall's flux; fog's image against the path tracer 1.83 -> 1.50 and
+// 1.44 -> 1.23). Positive and never gaining, as before: the weight only moves light from the open faces
+// to the covered one, whose share is lost.
+// The covered shares of the cell's six faces for light leaving it: uOcclusionPlus at the cell holds
+// its +e_k faces', uLeavingMinus its -e_k faces' (lpv.cpp; the volumes' texel c + 1 holds cell c).
+float outflow(vec4 sh, ivec3 cell, int face) {
+    vec3 plus = imageLoad(uOcclusionPlus, cell + 1).xyz, minus = imageLoad(uLeavingMinus, cell + 1).xyz;
     float total = 0.0, mine = 0.0;
     for (int f = 0; f < 6; ++f) {
-        float phi = uFaceA * sh.x + uFaceB * dot(sh.yzw, vec3(kFaces[f]));
+        float covered = ((f & 1) == 0 ? plus : minus)[f / 2];
+        float band0 = 1.0 + (uCoveredBand0 - 1.0) * covered;
+        float phi = band0 * uFaceA * sh.x + uFaceB * dot(sh.yzw, vec3(kFaces[f]));
         phi = uPositive != 0 ? max(0.0, phi) : phi;
         total += phi;
         mine = f == face ? phi : mine;
@@ -68,8 +92,9 @@ void main() {
             // The face between from and cell is the + face of the lower of the two along axis f / 2.
             // kFaces[f] is the direction the light crosses the face in: even f towards +e_k.
             ivec3 lower = min(from, cell);
-            float open = 1.0 - ((f & 1) == 0 ? imageLoad(uOcclusionPlus, lower) : imageLoad(uOcclusionMinus, lower))[f / 2];
-            float phi = s * open * outflow(imageLoad(uSrc, from + ivec3(0, 0, channel * uDims.z)), f);
+            vec4 blockers = (f & 1) == 0 ? imageLoad(uOcclusionPlus, lower + 1) : imageLoad(uOcclusionMinus, lower + 1);
+            float open = 1.0 - blockers[f / 2];
+            float phi = s * open * outflow(imageLoad(uSrc, from + ivec3(0, 0, channel * uDims.z)), from, f);
             sh += phi * vec4(0.28209479, uArriveBand1 * vec3(kFaces[f]));
         }
     }
