@@ -3,9 +3,11 @@
 #include "shared/cluster_assign_avx2.h"
 
 #include <algorithm>
+#include <array>
 #include <barrier>
 #include <cstdlib>
 #include <thread>
+#include <utility>
 
 #include "shared/log.h"
 
@@ -35,28 +37,69 @@ bool setClusterSimd(bool enable) {
 
 namespace detail {
 
+namespace {
+// A queue's fields, for sizing and measuring them together.
+template <class Q>
+auto lightFields(Q& q) {
+    return std::pair{std::array{&q.cx, &q.cy, &q.d, &q.rSq, &q.loX, &q.hiX, &q.loY, &q.hiY, &q.zTermA, &q.zTermB, &q.planeOffset, &q.marginTerm, &q.yTermA,
+                                &q.yTermB, &q.invDx, &q.dmin, &q.dmax, &q.apexX, &q.apexY, &q.apexZ, &q.axisX, &q.axisY, &q.axisZ, &q.cosHalf,
+                                &q.sinHalf, &q.coneRange},
+                     std::array{&q.facesRight, &q.facesLeft, &q.finishes, &q.c0, &q.c1, &q.s0, &q.s1, &q.number, &q.kind}};
+}
+template <class Q>
+auto sliceFields(Q& q) {
+    return std::pair{std::array{&q.za, &q.z1, &q.iza, &q.iz1, &q.sd, &q.r2, &q.sr, &q.boxKLo, &q.boxKHi, &q.zPart, &q.margin},
+                     std::array{&q.ty0, &q.ty1, &q.sliceBase, &q.sliceLight, &q.sliceCascade}};
+}
+template <class Q>
+auto rowFields(Q& q) {
+    return std::pair{std::array{&q.rd, &q.rr, &q.yz},
+                     std::array{&q.tx0, &q.tx1, &q.tangent, &q.rowBase, &q.rowLight, &q.rowCascade, &q.simple, &q.stepRows, &q.spotRows}};
+}
+template <class Fields>
+size_t fieldBytes(const Fields& fields) {
+    size_t b = 0;
+    for (const auto* v : fields.first) b += v->capacity() * sizeof(float);
+    for (const auto* v : fields.second) b += v->capacity() * sizeof(int32_t);
+    return b;
+}
+// Grown geometrically, so a frame's queues settle after a few batches and stay.
+template <class Fields>
+void grow(const Fields& fields, size_t n) {
+    if (fields.second[0]->size() >= n) return;
+    const size_t size = std::max(n, 2 * fields.second[0]->size());
+    for (auto* v : fields.first) v->resize(size);
+    for (auto* v : fields.second) v->resize(size);
+}
+}  // namespace
+
 size_t BatchQueues::bytes() const {
-    size_t b = frames.capacity() * sizeof(LightFrame) + views.capacity() * sizeof(ViewLight) + numbers.capacity() * sizeof(uint32_t) +
-               kinds.capacity() * sizeof(CullKind);
-    for (const auto* v : {&za, &z1, &iza, &iz1, &sd, &r2, &sr, &boxKLo, &boxKHi, &zPart, &margin, &rd, &rr, &yz}) b += v->capacity() * sizeof(float);
-    for (const auto* v : {&ty0, &ty1, &sliceBase, &sliceLight, &sliceCascade, &tx0, &tx1, &tangent, &rowBase, &rowLight, &rowCascade})
-        b += v->capacity() * sizeof(int32_t);
+    size_t b = fieldBytes(lightFields(*this)) + fieldBytes(sliceFields(*this)) + fieldBytes(rowFields(*this));
+    for (const auto* v : {&itemLight, &itemCascade, &itemSlice, &rowItemSlice, &rowItemRow}) b += v->capacity() * sizeof(int32_t);
+    b += tileBits.capacity() * sizeof(uint64_t);
     return b;
 }
 
-// Grown geometrically, so a frame's queues settle after a few batches and stay.
-void BatchQueues::reserveSlices(size_t n) {
-    if (za.size() >= n) return;
-    const size_t size = std::max(n, 2 * za.size());
-    for (auto* v : {&za, &z1, &iza, &iz1, &sd, &r2, &sr, &boxKLo, &boxKHi, &zPart, &margin}) v->resize(size);
-    for (auto* v : {&ty0, &ty1, &sliceBase, &sliceLight, &sliceCascade}) v->resize(size);
+// Eight entries past the last light: the eight-lane fetches load from any light in the batch.
+void BatchQueues::reserveLights(size_t n) { grow(lightFields(*this), n + 8); }
+
+void BatchQueues::reserveItems(size_t n) {
+    if (itemLight.size() >= n) return;
+    const size_t size = std::max(n, 2 * itemLight.size());
+    for (auto* v : {&itemLight, &itemCascade, &itemSlice}) v->resize(size);
+}
+
+void BatchQueues::reserveSlices(size_t n) { grow(sliceFields(*this), n); }
+
+void BatchQueues::reserveRowItems(size_t n) {
+    if (rowItemSlice.size() >= n) return;
+    const size_t size = std::max(n, 2 * rowItemSlice.size());
+    for (auto* v : {&rowItemSlice, &rowItemRow}) v->resize(size);
 }
 
 void BatchQueues::reserveRows(size_t n) {
-    if (tx0.size() >= n) return;
-    const size_t size = std::max(n, 2 * tx0.size());
-    for (auto* v : {&rd, &rr, &yz}) v->resize(size);
-    for (auto* v : {&tx0, &tx1, &tangent, &rowBase, &rowLight, &rowCascade}) v->resize(size);
+    grow(rowFields(*this), n);
+    tileBits.resize(tx0.size());
 }
 
 }  // namespace detail
@@ -65,6 +108,16 @@ namespace {
 
 float importance(const Light& l) { return std::max({l.intensity.r, l.intensity.g, l.intensity.b}); }
 
+// Pass 2 of runPasses: each run's light goes to its clusters' write cursors (the batched path's version,
+// detail::scatterRunsAvx2, takes a run's first detail::kScatterLanes clusters in fixed steps instead).
+void scatterRuns(const uint32_t* spans, size_t words, uint32_t* counts, uint32_t* indices) {
+    for (size_t at = 0; at < words; at += 3) {
+        const uint32_t light = spans[at];
+        uint32_t* cursor = counts + spans[at + 1];
+        const uint32_t runLength = spans[at + 2];
+        for (uint32_t k = 0; k < runLength; ++k) indices[cursor[k]++] = light;
+    }
+}
 }  // namespace
 
 ClusterAssigner::ClusterAssigner(unsigned threads) {
@@ -98,62 +151,90 @@ void ClusterAssigner::runPasses(unsigned workerCount, std::span<const Light> lig
             }
             out.ranges[cl] = ClusterRange{static_cast<uint32_t>(begin), static_cast<uint32_t>(running - begin)};
         }
-        out.indices.resize(running);
+        // One spare slot per worker past the end: pass 2's runs write their dead lanes there (trimmed below).
+        out.indices.resize(running + workerCount);
         std::copy(globals_.begin(), globals_.end(), out.indices.begin());
     };
     auto work = [&](unsigned w, auto& sync) {
         Worker& wk = workers_[w];
         const size_t b = std::min(n, w * per), e = std::min(n, b + per);
-        wk.spanWords = 0;
         // Counted as a difference array (+1 where a run starts, -1 past its end): O(1) per run instead of
         // per pair, then one running sum over the clusters. Unsigned wrap-around cancels exactly.
-        wk.counts.assign(clusterCount + 1u, 0u);
+        // Padded: pass 2 reads and writes back detail::kScatterLanes cursors from any run's first cluster.
+        wk.counts.assign(clusterCount + 1u + detail::kScatterLanes, 0u);
         uint32_t* counts = wk.counts.data();
-        // Runs are appended through a local cursor: the vector only grows (geometrically, kept between
-        // frames), so the hot path is three stores, not three push_backs whose end pointer the stores to
-        // `counts` keep the compiler from holding in a register.
-        uint32_t* spanOut = wk.spans.data();
-        size_t spanAt = 0, spanCap = wk.spans.size();
+        if (wk.spans.size() < bucketCount_) wk.spans.resize(bucketCount_);
+        wk.bucketCursors.assign(bucketCount_, Worker::BucketCursor{});
+        for (uint32_t k = 0; k < bucketCount_; ++k) wk.bucketCursors[k] = {wk.spans[k].data(), 0, wk.spans[k].size()};
+        Worker::BucketCursor* cursors = wk.bucketCursors.data();
+        const uint32_t* bucketOf = bucketOf_.data();
+        uint32_t inView = 0, lastLight = UINT32_MAX;
+        // Runs are appended through cursors of their own: the vectors only grow (geometrically, kept
+        // between frames), so the hot path is three stores, not three push_backs.
         traverse(wk, b, e, [&](uint32_t light, uint32_t first, uint32_t count) {
-            if (spanAt + 3 > spanCap) [[unlikely]] {
-                wk.spans.resize(std::max<size_t>(4096, 2 * spanCap));
-                spanOut = wk.spans.data();
-                spanCap = wk.spans.size();
+            Worker::BucketCursor& bc = cursors[bucketOf[first]];
+            if (bc.at + 3 > bc.cap) [[unlikely]] {
+                std::vector<uint32_t>& v = wk.spans[bucketOf[first]];
+                v.resize(std::max<size_t>(1024, 2 * bc.cap));
+                bc.out = v.data();
+                bc.cap = v.size();
             }
-            spanOut[spanAt] = light;
-            spanOut[spanAt + 1] = first;
-            spanOut[spanAt + 2] = count;
-            spanAt += 3;
+            bc.out[bc.at] = light;
+            bc.out[bc.at + 1] = first;
+            bc.out[bc.at + 2] = count;
+            bc.at += 3;
             ++counts[first];
             --counts[first + count];
+            inView += light != lastLight;  // runs come in light order
+            lastLight = light;
         });
-        wk.spanWords = spanAt;
+        wk.lightsInView = inView;
         uint32_t running = 0;
         for (uint32_t cl = 0; cl < clusterCount; ++cl) {
             running += counts[cl];
             counts[cl] = running;
         }
         sync();
-        uint32_t* indices = out.indices.data();
-        const uint32_t* spans = wk.spans.data();
-        const size_t words = wk.spanWords;
-        for (size_t at = 0; at < words; at += 3) {
-            const uint32_t light = spans[at];
-            uint32_t* cursor = counts + spans[at + 1];
-            const uint32_t runLength = spans[at + 2];
-            for (uint32_t k = 0; k < runLength; ++k) indices[cursor[k]++] = light;
+        const uint32_t trash = static_cast<uint32_t>(out.indices.size() - workerCount + w);
+        for (uint32_t k = 0; k < bucketCount_; ++k) {
+#if LW_CLUSTER_AVX2
+            if (detail::clusterSimdActive()) {
+                detail::scatterRunsAvx2(wk.spans[k].data(), cursors[k].at, counts, out.indices.data(), trash);
+                continue;
+            }
+#endif
+            scatterRuns(wk.spans[k].data(), cursors[k].at, counts, out.indices.data());
         }
     };
     if (workerCount <= 1) {
         work(0, prefix);
-        return;
+    } else {
+        std::barrier barrier(static_cast<std::ptrdiff_t>(workerCount), prefix);
+        auto sync = [&] { barrier.arrive_and_wait(); };
+        std::vector<std::jthread> pool;
+        pool.reserve(workerCount - 1);
+        for (unsigned w = 1; w < workerCount; ++w) pool.emplace_back([&, w] { work(w, sync); });
+        work(0, sync);
     }
-    std::barrier barrier(static_cast<std::ptrdiff_t>(workerCount), prefix);
-    auto sync = [&] { barrier.arrive_and_wait(); };
-    std::vector<std::jthread> pool;
-    pool.reserve(workerCount - 1);
-    for (unsigned w = 1; w < workerCount; ++w) pool.emplace_back([&, w] { work(w, sync); });
-    work(0, sync);
+    out.indices.resize(out.indices.size() - workerCount);
+}
+
+void ClusterAssigner::setBuckets(const ClusterGrid& grid) {
+    bucketOf_.resize(grid.clusterCount());
+    uint32_t bucket = 0, bucketStart = 0;
+    for (const Cascade& k : grid.cascades()) {
+        const uint32_t tilesX = static_cast<uint32_t>(k.tilesX);
+        const uint32_t rows = static_cast<uint32_t>(k.slices) * static_cast<uint32_t>(k.tilesY);
+        for (uint32_t r = 0; r < rows; ++r) {
+            const uint32_t start = k.firstCluster + r * tilesX;
+            if (start - bucketStart >= kBucketClusters) {
+                ++bucket;
+                bucketStart = start;
+            }
+            std::fill_n(bucketOf_.begin() + start, tilesX, bucket);
+        }
+    }
+    bucketCount_ = bucket + 1;
 }
 
 void ClusterAssigner::assign(const ClusterGrid& grid, const glm::mat4& viewFromWorld, std::span<const Light> lights, ClusterLists& out) {
@@ -165,6 +246,7 @@ void ClusterAssigner::assign(const ClusterGrid& grid, const glm::mat4& viewFromW
     workerCount = static_cast<unsigned>(std::clamp<size_t>(std::min<size_t>(workerCount, lights.size() / 256 + 1), 1, 256));
     if (workers_.size() < workerCount) workers_.resize(workerCount);
     stats_.simd = detail::clusterSimdActive();
+    setBuckets(grid);
     if (stats_.simd) {
 #if LW_CLUSTER_AVX2
         runPasses(workerCount, lights, grid.clusterCount(), out, [&](Worker& wk, size_t b, size_t e, auto&& visit) {
@@ -227,6 +309,7 @@ void ClusterAssigner::assignTiles(const ClusterGrid& grid, const std::vector<flo
                 }
             }
     };
+    setBuckets(grid);
     runPasses(1u, lights, grid.clusterCount(), out, [&](Worker&, size_t b, size_t e, auto&& visit) {
         for (size_t i = b; i < e; ++i) {
             const uint32_t light = static_cast<uint32_t>(i);
@@ -240,15 +323,15 @@ void ClusterAssigner::assignTiles(const ClusterGrid& grid, const std::vector<flo
 void ClusterAssigner::finishLists(std::span<const Light> lights, ClusterLists& out, unsigned workerCount) {
     stats_.pairs = out.indices.size() - out.globalCount;
     uint32_t inView = out.globalCount;
-    for (unsigned w = 0; w < workerCount; ++w) {
-        // Runs come in light order: count the changes of light.
-        const std::vector<uint32_t>& spans = workers_[w].spans;
-        for (size_t at = 0; at < workers_[w].spanWords; at += 3) inView += at == 0 || spans[at] != spans[at - 3];
-    }
+    for (unsigned w = 0; w < workerCount; ++w) inView += workers_[w].lightsInView;
     stats_.lightsInView = inView;
     if (out.indices.size() > indexCapacity_) dropToCapacity(lights, out);
     size_t bytes = globals_.capacity() * sizeof(uint32_t) + out.ranges.capacity() * sizeof(ClusterRange) + out.indices.capacity() * sizeof(uint32_t);
-    for (const auto& w : workers_) bytes += (w.spans.capacity() + w.counts.capacity()) * sizeof(uint32_t) + w.queues->bytes();
+    bytes += bucketOf_.capacity() * sizeof(uint32_t);
+    for (const auto& w : workers_) {
+        bytes += w.counts.capacity() * sizeof(uint32_t) + w.bucketCursors.capacity() * sizeof(Worker::BucketCursor) + w.queues->bytes();
+        for (const auto& v : w.spans) bytes += v.capacity() * sizeof(uint32_t);
+    }
     stats_.cpuBytes = bytes;
 }
 

@@ -84,8 +84,15 @@ private:
         ~Worker();
         Worker(Worker&&) noexcept;
         Worker& operator=(Worker&&) noexcept;
-        std::vector<uint32_t> spans;   // pass 1: (light, first cluster, count) of each run, in light order
-        size_t spanWords = 0;          // words of `spans` in use (its size is the capacity)
+        // Pass 1: (light, first cluster, count) of each run, one list per bucket of clusters, in light order.
+        std::vector<std::vector<uint32_t>> spans;
+        struct BucketCursor {
+            uint32_t* out = nullptr;
+            size_t at = 0;   // words of the bucket's list in use
+            size_t cap = 0;  // its size
+        };
+        std::vector<BucketCursor> bucketCursors;
+        uint32_t lightsInView = 0;  // lights with at least one run, counted in pass 1
         std::vector<uint32_t> counts;  // per cluster (+1): run starts minus run ends, then counts, then write cursors
         std::unique_ptr<detail::BatchQueues> queues;  // the batched traversal's scratch
     };
@@ -99,6 +106,15 @@ private:
     uint64_t indexCapacity_ = UINT64_MAX;
     bool warnedDrop_ = false;
     std::vector<Worker> workers_;
+    // Pass 2 writes each cluster's lights through its cursor, and with light order first the cursors of every
+    // cluster are live at once: 3240 clusters at 1080p, one index cache line each, several times the L1
+    // cache. So pass 1 files its runs by bucket of about kBucketClusters consecutive clusters, and pass 2
+    // takes one bucket at a time, its lines staying in L1. A bucket holds whole tile rows (no run crosses
+    // one), so each cluster's lights stay in light order.
+    static constexpr uint32_t kBucketClusters = 256;
+    void setBuckets(const ClusterGrid& grid);
+    std::vector<uint32_t> bucketOf_;  // per cluster
+    uint32_t bucketCount_ = 1;
     std::vector<uint32_t> globals_;
     AssignStats stats_;
 };

@@ -3,9 +3,10 @@
 //
 // The traversal is split into the light's set-up, the per-slice and per-row ranges, and the finishing of
 // a row (stepping fallbacks, the spot's cone runs, the visit). This per-light scalar path is the
-// reference; the assigner's batched AVX2 path (shared/cluster_assign_avx2.h) computes the same slice and
-// row ranges eight lanes at a time with the same operations in the same order, so the two give the same
-// spans bit for bit (tests/clustering/cluster_simd_test.cpp), and shares the set-up and the row finishing.
+// reference; the assigner's batched AVX2 path (shared/cluster_assign_avx2.h) computes the same set-up,
+// slice and row ranges and row finishing eight lanes at a time with the same operations in the same order,
+// so the two give the same spans bit for bit (tests/clustering/cluster_test.cpp, BatchedAvx2EqualsScalar),
+// and calls finishRow itself for the rare rows it leaves to it.
 #include <algorithm>
 #include <cmath>
 #include <cstring>

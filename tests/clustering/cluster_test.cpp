@@ -333,14 +333,16 @@ TEST(ClusterAssign, ThreadCountDoesNotChangeTheLists) {
 // The batched AVX2 traversal (shared/cluster_assign_avx2.h) mirrors the scalar one operation for
 // operation: the lists must be identical, on awkward lights and on grids that take several eight-lane
 // passes per slice (more than 8 rows) and per cascade (more than 8 slices), with the camera inside lights
-// and near planes from 1e-4 m.
+// and near planes from 1e-4 m; also rows of more than 64 tiles (80 columns), which the batched path hands
+// to finishRow, and VPLs whose view-space normal lies along an axis (finishRow's box stepping).
 TEST(ClusterAssign, BatchedAvx2EqualsScalar) {
     if (!clusterSimdSupported()) GTEST_SKIP() << "this CPU has no AVX2";
     struct Case {
         int width, height, tilesY, cascades;
         float nearMeters;
     };
-    const Case cases[] = {{1920, 1080, 8, 3, 0.05f}, {320, 180, 16, 4, 0.05f}, {640, 480, 4, 2, 1e-4f}, {1280, 720, 12, 7, 0.01f}, {97, 61, 3, 1, 0.3f}};
+    const Case cases[] = {{1920, 1080, 8, 3, 0.05f}, {320, 180, 16, 4, 0.05f}, {640, 480, 4, 2, 1e-4f},
+                          {1280, 720, 12, 7, 0.01f}, {97, 61, 3, 1, 0.3f},   {1920, 1080, 45, 3, 0.05f}};
     int seed = 40;
     for (const Case& c : cases) {
         Camera cam = testCamera();
@@ -353,7 +355,25 @@ TEST(ClusterAssign, BatchedAvx2EqualsScalar) {
         config.tilesY = c.tilesY;
         config.cascadeCount = c.cascades;
         const ClusterGrid g = ClusterGrid::build(config, v);
-        const std::vector<Light> lights = awkwardLights(cam, 3000, static_cast<uint32_t>(++seed));
+        std::vector<Light> lights = awkwardLights(cam, 3000, static_cast<uint32_t>(++seed));
+        const glm::mat4 worldFromView = glm::inverse(cam.viewFromWorld());
+        std::mt19937 rng(static_cast<uint32_t>(seed));
+        std::uniform_real_distribution<float> u(-1.0f, 1.0f), u01(0.0f, 1.0f);
+        const glm::vec3 viewAxes[] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+        for (int i = 0; i < 300; ++i) {
+            Light l;
+            l.id = static_cast<uint32_t>(lights.size());
+            l.type = LightType::Vpl;
+            l.intensity = glm::vec3(1.0f);
+            glm::vec3 nView = viewAxes[i % 3] * (i % 2 ? 1.0f : -1.0f);
+            if (i % 4 == 1) nView.x += 5e-5f * u(rng);
+            l.direction = glm::normalize(glm::mat3(worldFromView) * glm::normalize(nView));
+            const float depth = 0.2f + 20.0f * u01(rng);
+            const glm::vec3 pView = g.viewPosition(u01(rng) * static_cast<float>(c.width), u01(rng) * static_cast<float>(c.height), depth);
+            l.position = glm::vec3(worldFromView * glm::vec4(pView, 1.0f));
+            l.rangeMeters = depth * (0.05f + 0.5f * u01(rng));
+            lights.push_back(l);
+        }
         ClusterAssigner assigner(1);
         ClusterLists scalar, batched;
         ASSERT_FALSE(setClusterSimd(false));
