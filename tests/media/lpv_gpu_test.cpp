@@ -55,6 +55,17 @@ Scene mediumCube(float sizeMeters, const glm::vec3& absorption, const glm::vec3&
     return s;
 }
 
+// mediumCube(16) with a wall across it at x = wallX (a single-sided sheet, wider than the cube, so
+// that its edges lie outside the grid); the bounds stay the cube's.
+Scene walledCube(float wallX, const glm::vec3& absorption, const glm::vec3& scattering) {
+    Scene s = mediumCube(16.0f, absorption, scattering);
+    lw::test::addQuad(s, {wallX, -1.0f, -1.0f}, {0.0f, 18.0f, 0.0f}, {0.0f, 0.0f, 18.0f});
+    s.bounds = Bounds{};
+    s.bounds.extend(glm::vec3(0.0f));
+    s.bounds.extend(glm::vec3(16.0f));
+    return s;
+}
+
 double band0Sum(const std::vector<glm::vec4>& v, bool absolute) {
     double s = 0.0;
     for (const glm::vec4& t : v) s += absolute ? std::abs(double(t.x)) : double(t.x);
@@ -213,11 +224,7 @@ TEST_F(LpvGpu, WallVoxelisedIntoFacesBlocksTheFlux) {
     // A wall across the whole cube at x = 8.7 m goes to the nearest faces, those between cells 8 and 9
     // (x = 9 m): they are covered to the voxeliser's ~2 %, the others untouched, and light seeded on
     // one side hardly reaches the other, while without the wall a good part of it does.
-    Scene s = mediumCube(16.0f, glm::vec3(0.01f), glm::vec3(0.1f));
-    addQuad(s, {8.7f, -1.0f, -1.0f}, {0.0f, 18.0f, 0.0f}, {0.0f, 0.0f, 18.0f});
-    s.bounds = Bounds{};
-    s.bounds.extend(glm::vec3(0.0f));
-    s.bounds.extend(glm::vec3(16.0f));
+    Scene s = walledCube(8.7f, glm::vec3(0.01f), glm::vec3(0.1f));
     LpvSettings settings;
     settings.resolution = 16;
     std::string error;
@@ -264,11 +271,7 @@ TEST_F(LpvGpu, WallTakesThePartialCurrentOfAnIsotropicField) {
     // (Marshak's partial current): a quarter of the cell's light. The open face's flux, the light in the
     // face's sixth of the sphere, is 1/6, and a wall that took only that kept a third of what meets it
     // in the medium beside it (lpv_propagate.comp). The no-gain scale gives 1.5 / 6.5 = 0.23.
-    Scene s = mediumCube(16.0f, glm::vec3(0.0f), glm::vec3(0.0f));
-    addQuad(s, {9.0f, -1.0f, -1.0f}, {0.0f, 18.0f, 0.0f}, {0.0f, 0.0f, 18.0f});
-    s.bounds = Bounds{};
-    s.bounds.extend(glm::vec3(0.0f));
-    s.bounds.extend(glm::vec3(16.0f));
+    Scene s = walledCube(9.0f, glm::vec3(0.0f), glm::vec3(0.0f));
     LpvSettings settings;
     settings.resolution = 16;
     std::string error;
@@ -475,11 +478,7 @@ TEST_F(LpvGpu, GatherReadsNoLightBehindAWall) {
     // the lit cell 8 (lpv_gather.frag). Against the same rays on the lit side, looking at the wall.
     for (float offset : {-0.4f, -0.2f, 0.0f, 0.2f, 0.4f}) {
         const float wallX = 9.0f + offset;
-        Scene s = mediumCube(16.0f, glm::vec3(0.01f), glm::vec3(0.1f));
-        addQuad(s, {wallX, -1.0f, -1.0f}, {0.0f, 18.0f, 0.0f}, {0.0f, 0.0f, 18.0f});
-        s.bounds = Bounds{};
-        s.bounds.extend(glm::vec3(0.0f));
-        s.bounds.extend(glm::vec3(16.0f));
+        Scene s = walledCube(wallX, glm::vec3(0.01f), glm::vec3(0.1f));
         addIdleSpot(s, glm::vec3(0.5f));
         std::string error;
         VolumetricSettings vs;
