@@ -54,7 +54,8 @@ auto sliceFields(Q& q) {
 template <class Q>
 auto rowFields(Q& q) {
     return std::pair{std::array{&q.rd, &q.rr, &q.yz},
-                     std::array{&q.tx0, &q.tx1, &q.tangent, &q.rowBase, &q.rowLight, &q.rowCascade, &q.simple, &q.stepRows, &q.spotRows}};
+                     std::array{&q.tx0, &q.tx1, &q.tangent, &q.rowBase, &q.rowLight, &q.rowCascade, &q.simple, &q.stepRows, &q.spotRows,
+                                &q.rowNumber, &q.rowRunFirst, &q.rowRunCount}};
 }
 template <class Fields>
 size_t fieldBytes(const Fields& fields) {
@@ -75,7 +76,8 @@ void grow(const Fields& fields, size_t n) {
 
 size_t BatchQueues::bytes() const {
     size_t b = fieldBytes(lightFields(*this)) + fieldBytes(sliceFields(*this)) + fieldBytes(rowFields(*this));
-    for (const auto* v : {&itemLight, &itemCascade, &itemSlice, &rowItemSlice, &rowItemRow}) b += v->capacity() * sizeof(int32_t);
+    for (const auto* v : {&itemLight, &itemCascade, &itemSlice, &rowItemSlice, &rowItemRow, &runLight, &runFirst, &runCount})
+        b += v->capacity() * sizeof(int32_t);
     b += tileBits.capacity() * sizeof(uint64_t);
     return b;
 }
@@ -83,16 +85,14 @@ size_t BatchQueues::bytes() const {
 // Eight entries past the last light: the eight-lane fetches load from any light in the batch.
 void BatchQueues::reserveLights(size_t n) { grow(lightFields(*this), n + 8); }
 
-void BatchQueues::reserveItems(size_t n) {
-    if (itemLight.size() >= n) return;
+void BatchQueues::growItems(size_t n) {
     const size_t size = std::max(n, 2 * itemLight.size());
     for (auto* v : {&itemLight, &itemCascade, &itemSlice}) v->resize(size);
 }
 
 void BatchQueues::reserveSlices(size_t n) { grow(sliceFields(*this), n); }
 
-void BatchQueues::reserveRowItems(size_t n) {
-    if (rowItemSlice.size() >= n) return;
+void BatchQueues::growRowItems(size_t n) {
     const size_t size = std::max(n, 2 * rowItemSlice.size());
     for (auto* v : {&rowItemSlice, &rowItemRow}) v->resize(size);
 }
@@ -100,6 +100,11 @@ void BatchQueues::reserveRowItems(size_t n) {
 void BatchQueues::reserveRows(size_t n) {
     grow(rowFields(*this), n);
     tileBits.resize(tx0.size());
+}
+
+void BatchQueues::growRuns(size_t n) {
+    const size_t size = std::max(n, 2 * runLight.size());
+    for (auto* v : {&runLight, &runFirst, &runCount}) v->resize(size);
 }
 
 }  // namespace detail
@@ -158,37 +163,19 @@ void ClusterAssigner::runPasses(unsigned workerCount, std::span<const Light> lig
     auto work = [&](unsigned w, auto& sync) {
         Worker& wk = workers_[w];
         const size_t b = std::min(n, w * per), e = std::min(n, b + per);
-        // Counted as a difference array (+1 where a run starts, -1 past its end): O(1) per run instead of
-        // per pair, then one running sum over the clusters. Unsigned wrap-around cancels exactly.
-        // Padded: pass 2 reads and writes back detail::kScatterLanes cursors from any run's first cluster.
+        // Per-cluster run starts minus run ends (RunFiler). Padded: pass 2 reads and writes back
+        // detail::kScatterLanes cursors from any run's first cluster.
         wk.counts.assign(clusterCount + 1u + detail::kScatterLanes, 0u);
         uint32_t* counts = wk.counts.data();
         if (wk.spans.size() < bucketCount_) wk.spans.resize(bucketCount_);
         wk.bucketCursors.assign(bucketCount_, Worker::BucketCursor{});
-        for (uint32_t k = 0; k < bucketCount_; ++k) wk.bucketCursors[k] = {wk.spans[k].data(), 0, wk.spans[k].size()};
+        for (uint32_t k = 0; k < bucketCount_; ++k) wk.bucketCursors[k] = {wk.spans[k].data(), wk.spans[k].data() + wk.spans[k].size()};
         Worker::BucketCursor* cursors = wk.bucketCursors.data();
-        const uint32_t* bucketOf = bucketOf_.data();
-        uint32_t inView = 0, lastLight = UINT32_MAX;
         // Runs are appended through cursors of their own: the vectors only grow (geometrically, kept
         // between frames), so the hot path is three stores, not three push_backs.
-        traverse(wk, b, e, [&](uint32_t light, uint32_t first, uint32_t count) {
-            Worker::BucketCursor& bc = cursors[bucketOf[first]];
-            if (bc.at + 3 > bc.cap) [[unlikely]] {
-                std::vector<uint32_t>& v = wk.spans[bucketOf[first]];
-                v.resize(std::max<size_t>(1024, 2 * bc.cap));
-                bc.out = v.data();
-                bc.cap = v.size();
-            }
-            bc.out[bc.at] = light;
-            bc.out[bc.at + 1] = first;
-            bc.out[bc.at + 2] = count;
-            bc.at += 3;
-            ++counts[first];
-            --counts[first + count];
-            inView += light != lastLight;  // runs come in light order
-            lastLight = light;
-        });
-        wk.lightsInView = inView;
+        RunFiler filer{&wk, bucketOf_.data(), counts, cursors, bucketCount_};
+        traverse(wk, b, e, filer);
+        wk.lightsInView = filer.inView;
         uint32_t running = 0;
         for (uint32_t cl = 0; cl < clusterCount; ++cl) {
             running += counts[cl];
@@ -199,11 +186,11 @@ void ClusterAssigner::runPasses(unsigned workerCount, std::span<const Light> lig
         for (uint32_t k = 0; k < bucketCount_; ++k) {
 #if LW_CLUSTER_AVX2
             if (detail::clusterSimdActive()) {
-                detail::scatterRunsAvx2(wk.spans[k].data(), cursors[k].at, counts, out.indices.data(), trash);
+                detail::scatterRunsAvx2(wk.spans[k].data(), static_cast<size_t>(cursors[k].at - wk.spans[k].data()), counts, out.indices.data(), trash);
                 continue;
             }
 #endif
-            scatterRuns(wk.spans[k].data(), cursors[k].at, counts, out.indices.data());
+            scatterRuns(wk.spans[k].data(), static_cast<size_t>(cursors[k].at - wk.spans[k].data()), counts, out.indices.data());
         }
     };
     if (workerCount <= 1) {
@@ -217,6 +204,67 @@ void ClusterAssigner::runPasses(unsigned workerCount, std::span<const Light> lig
         work(0, sync);
     }
     out.indices.resize(out.indices.size() - workerCount);
+}
+
+// Two runs per step: both bucket cursors are read before either is written, and where the two share a bucket
+// (most do: a light's rows lie close) the second follows the first in registers. One run per step waited
+// on the store of the cursor it had just moved, a store-to-load round trip per run.
+void ClusterAssigner::RunFiler::fileRuns(const int32_t* light, const int32_t* first, const int32_t* count, size_t n) {
+    // Locals, not members: the runs' uint32_t stores might alias the members.
+    const uint32_t* const bucketOfs = bucketOf;
+    uint32_t* const clusterCounts = counts;
+    Worker::BucketCursor* const bucketCursors = cursors;
+    // Lights with runs, in a loop of its own: the filing loop is short of registers as it is.
+    uint32_t lights = inView, last = lastLight;
+    for (size_t k = 0; k < n; ++k) {
+        lights += static_cast<uint32_t>(light[k]) != last;
+        last = static_cast<uint32_t>(light[k]);
+    }
+    inView = lights;
+    lastLight = last;
+    // Room for every run in every bucket up front (a dozen buckets per batch of a few hundred runs), so the
+    // loop has no test, and no call that would make it keep its values on the stack.
+    for (uint32_t b = 0; b < bucketCount; ++b)
+        if (static_cast<size_t>(bucketCursors[b].end - bucketCursors[b].at) < 3 * n) grow(b, 3 * n);
+    size_t k = 0;
+    for (; k + 2 <= n; k += 2) {
+        const uint32_t l0 = static_cast<uint32_t>(light[k]), f0 = static_cast<uint32_t>(first[k]), n0 = static_cast<uint32_t>(count[k]);
+        const uint32_t l1 = static_cast<uint32_t>(light[k + 1]), f1 = static_cast<uint32_t>(first[k + 1]), n1 = static_cast<uint32_t>(count[k + 1]);
+        const uint32_t b0 = bucketOfs[f0], b1 = bucketOfs[f1];
+        Worker::BucketCursor& c0 = bucketCursors[b0];
+        Worker::BucketCursor& c1 = bucketCursors[b1];
+        uint32_t* const a0 = c0.at;
+        uint32_t* const a1 = b1 == b0 ? a0 + 3 : c1.at;
+        a0[0] = l0;
+        a0[1] = f0;
+        a0[2] = n0;
+        a1[0] = l1;
+        a1[1] = f1;
+        a1[2] = n1;
+        c0.at = a0 + 3;
+        c1.at = a1 + 3;  // the same cursor where b1 == b0: this store is the later
+        ++clusterCounts[f0];
+        --clusterCounts[f0 + n0];
+        ++clusterCounts[f1];
+        --clusterCounts[f1 + n1];
+    }
+    if (k < n) {
+        const uint32_t f = static_cast<uint32_t>(first[k]), c = static_cast<uint32_t>(count[k]);
+        Worker::BucketCursor& bc = bucketCursors[bucketOfs[f]];
+        bc.at[0] = static_cast<uint32_t>(light[k]);
+        bc.at[1] = f;
+        bc.at[2] = c;
+        bc.at += 3;
+        ++clusterCounts[f];
+        --clusterCounts[f + c];
+    }
+}
+
+void ClusterAssigner::RunFiler::grow(uint32_t bucket, size_t words) {
+    std::vector<uint32_t>& v = wk->spans[bucket];
+    const size_t used = static_cast<size_t>(cursors[bucket].at - v.data());
+    v.resize(std::max<size_t>({1024, 2 * v.size(), used + words}));
+    cursors[bucket] = {v.data() + used, v.data() + v.size()};
 }
 
 void ClusterAssigner::setBuckets(const ClusterGrid& grid) {

@@ -87,14 +87,43 @@ private:
         // Pass 1: (light, first cluster, count) of each run, one list per bucket of clusters, in light order.
         std::vector<std::vector<uint32_t>> spans;
         struct BucketCursor {
-            uint32_t* out = nullptr;
-            size_t at = 0;   // words of the bucket's list in use
-            size_t cap = 0;  // its size
+            uint32_t* at = nullptr;   // the bucket's next free word
+            uint32_t* end = nullptr;  // past its list's last
         };
         std::vector<BucketCursor> bucketCursors;
         uint32_t lightsInView = 0;  // lights with at least one run, counted in pass 1
         std::vector<uint32_t> counts;  // per cluster (+1): run starts minus run ends, then counts, then write cursors
         std::unique_ptr<detail::BatchQueues> queues;  // the batched traversal's scratch
+    };
+    // Pass 1's sink for runs: files each run in its bucket's list and counts it, one run at a time (the
+    // scalar traversals) or a batch's runs at once (the batched one: a loop of its own, its state in
+    // registers, where called run by run from the traversal's loop it went through memory on every run).
+    struct RunFiler {
+        Worker* wk = nullptr;
+        const uint32_t* bucketOf = nullptr;
+        uint32_t* counts = nullptr;
+        Worker::BucketCursor* cursors = nullptr;
+        uint32_t bucketCount = 0;
+        uint32_t inView = 0, lastLight = UINT32_MAX;
+        void operator()(uint32_t light, uint32_t first, uint32_t count) {
+            const uint32_t bucket = bucketOf[first];
+            Worker::BucketCursor& bc = cursors[bucket];
+            if (bc.end - bc.at < 3) [[unlikely]]
+                grow(bucket, 3);
+            uint32_t* at = bc.at;
+            at[0] = light;
+            at[1] = first;
+            at[2] = count;
+            bc.at = at + 3;
+            // Counted as a difference array (+1 where a run starts, -1 past its end): O(1) per run instead of
+            // per pair, then one running sum over the clusters. Unsigned wrap-around cancels exactly.
+            ++counts[first];
+            --counts[first + count];
+            inView += light != lastLight;  // runs come in light order
+            lastLight = light;
+        }
+        void fileRuns(const int32_t* light, const int32_t* first, const int32_t* count, size_t n);
+        [[gnu::noinline]] void grow(uint32_t bucket, size_t words);  // room for `words` more
     };
     void finishLists(std::span<const Light> lights, ClusterLists& out, unsigned workers);
     template <class Traverse>

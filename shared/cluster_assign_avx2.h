@@ -68,18 +68,35 @@ struct BatchQueues {
     // Stage C -> D: rows that hold clusters. simple: -1 where the tile range is final, 0 where D finishes
     // the row, 1 (kFinishRow) where finishRow does.
     std::vector<int32_t> tx0, tx1, tangent, rowBase, rowLight, rowCascade, simple;
+    // The row's run where it is one (count 0: none), as C and D leave it; count -1 where the row's runs are
+    // taken apart one by one (finishRow's rows, and D's rows of several runs). rowNumber: its light's number.
+    std::vector<int32_t> rowNumber, rowRunFirst, rowRunCount;
     std::vector<float> rd, rr, yz;
     // Stage D: the rows it steps and the spots' rows it cone-tests (numbers in the row queue), and each
     // such row's tiles as bits from tx0 (sized with the row queue).
     std::vector<int32_t> stepRows, spotRows;
     std::vector<uint64_t> tileBits;
+    // The batch's runs, in light order, before they go to the sink.
+    std::vector<int32_t> runLight, runFirst, runCount;
 
     size_t bytes() const;
     void reserveLights(size_t n);
-    void reserveItems(size_t n);
+    // The per-light and per-slice reserves test inline: out of line, their calls cost more than the loops
+    // that fill the item queues.
+    void reserveItems(size_t n) {
+        if (itemLight.size() < n) growItems(n);
+    }
+    void growItems(size_t n);
     void reserveSlices(size_t n);
-    void reserveRowItems(size_t n);
+    void reserveRowItems(size_t n) {
+        if (rowItemSlice.size() < n) growRowItems(n);
+    }
+    void growRowItems(size_t n);
     void reserveRows(size_t n);
+    void reserveRuns(size_t n) {
+        if (runLight.size() < n) growRuns(n);
+    }
+    void growRuns(size_t n);
 };
 
 #if LW_CLUSTER_AVX2
@@ -557,13 +574,26 @@ LW_AVX2 inline size_t rowRanges8(BatchQueues& q, const CascadeLanes& cl, const f
     out.put(q.rd, rd);
     out.put(q.rr, rr);
     out.put(q.yz, yz);
-    out.put(q.rowBase, _mm256_add_epi32(fetch(q.sliceBase, s0, ls), _mm256_mullo_epi32(ty, tilesX)));
+    const I rowBase = _mm256_add_epi32(fetch(q.sliceBase, s0, ls), _mm256_mullo_epi32(ty, tilesX));
+    out.put(q.rowBase, rowBase);
     out.put(q.rowLight, j);
+    out.put(q.rowNumber, fetch(q.number, j0, lj));
+    out.put(q.rowRunFirst, _mm256_add_epi32(rowBase, tx0));
+    out.put(q.rowRunCount, _mm256_or_si256(_mm256_sub_epi32(_mm256_sub_epi32(tx1, tx0), _mm256_set1_epi32(-1)), toFinishRow));
     out.put(q.rowCascade, ci);
     return n + static_cast<size_t>(count);
 }
 
 inline uint64_t lowBits(int n) { return n >= 64 ? ~uint64_t{0} : (uint64_t{1} << n) - 1; }
+
+// A row's run (BatchQueues::rowRunFirst, rowRunCount) from D's bits (from its tx0): none, one, or count -1
+// where they hold several.
+inline void setRowRun(BatchQueues& q, size_t ri, uint64_t bits) {
+    const int start = bits == 0 ? 0 : __builtin_ctzll(bits);
+    const uint64_t from = bits >> start;
+    q.rowRunFirst[ri] = q.rowBase[ri] + q.tx0[ri] + start;
+    q.rowRunCount[ri] = (from & (from + 1)) != 0 ? -1 : __builtin_popcountll(from);
+}
 
 // finishRow's plane stepping, eight tiles per step: which of the tiles tx0 .. tx0 + len - 1 (len <= 64) are
 // not outside a tile plane, as bits. Its first and last set bits are where the scalar loops stop.
@@ -606,11 +636,12 @@ LW_AVX2 inline uint64_t clustersInCone(const ClusterGrid& grid, const BatchQueue
     return bits & lowBits(len);
 }
 
-// Every cluster span of lights[i] (light number firstNumber + i) in ascending light order:
-// visit(lightNumber, firstCluster, count), the same spans in the same order as forEachClusterSpan.
-template <class Fn>
+// Every cluster span of lights[i] (light number firstNumber + i) in ascending light order, the same spans in
+// the same order as forEachClusterSpan, a batch of lights at a time: sink.fileRuns(lightNumbers,
+// firstClusters, counts, n) (ClusterAssigner::RunFiler).
+template <class Sink>
 LW_AVX2 void clusterSpansBatchAvx2(const ClusterGrid& grid, const glm::mat4& viewFromWorld, std::span<const Light> lights, uint32_t firstNumber,
-                                   BatchQueues& q, Fn&& visit) {
+                                   BatchQueues& q, Sink& sink) {
     using namespace v8;
     CascadeFrame tables[kMaxCascades];
     const int cascadeCount = static_cast<int>(grid.cascades().size());
@@ -682,42 +713,61 @@ LW_AVX2 void clusterSpansBatchAvx2(const ClusterGrid& grid, const glm::mat4& vie
             const float cx = q.cx[static_cast<size_t>(q.rowLight[ri])];
             const uint64_t bits = tilesInside(tables[q.rowCascade[ri]], cx, q.rd[ri], q.rr[ri], tx0, q.tx1[ri] - tx0 + 1);
             q.tileBits[ri] = bits == 0 ? 0 : lowBits(64 - __builtin_clzll(bits)) & ~lowBits(__builtin_ctzll(bits));
+            setRowRun(q, ri, q.tileBits[ri]);
         }
         for (size_t k = 0; k < spots; ++k) {
             const size_t ri = static_cast<size_t>(q.spotRows[k]);
             const int len = q.tx1[ri] - q.tx0[ri] + 1;
             const uint64_t bits = q.tangent[ri] ? lowBits(len) : q.tileBits[ri];
             q.tileBits[ri] = bits & clustersInCone(grid, q, static_cast<size_t>(q.rowLight[ri]), static_cast<uint32_t>(q.rowBase[ri] + q.tx0[ri]), len);
+            setRowRun(q, ri, q.tileBits[ri]);
         }
+        // The rows' runs, in row order (so light order), into a flat list that the sink then files in a loop
+        // of its own (RunFiler::fileRuns). Eight rows at a time where each holds at most one run, as C and D
+        // leave it (rowRunFirst, rowRunCount): one compaction, as the stages before append their queues.
+        // A row at a time, taking its bits apart, it took 0.25 ms of the 1.9 for 10k lights (branches on the
+        // row's kind and run count that no predictor learns); this way 0.03. emitRow takes the groups that
+        // hold a row of several runs (a spot's) or one for finishRow.
+        size_t runs = 0;
+        auto append = [&](int32_t number, int32_t first, int32_t count) {
+            q.reserveRuns(runs + 1);
+            q.runLight[runs] = number;
+            q.runFirst[runs] = first;
+            q.runCount[runs] = count;
+            ++runs;
+        };
         size_t framed = SIZE_MAX;
         ViewLight view;
         LightFrame frame;
-        for (size_t ri = 0; ri < rows; ++ri) {
+        auto emitRow = [&](size_t ri) {
             const size_t j = static_cast<size_t>(q.rowLight[ri]);
-            const uint32_t number = static_cast<uint32_t>(q.number[j]);
-            const uint32_t base = static_cast<uint32_t>(q.rowBase[ri]) + static_cast<uint32_t>(q.tx0[ri]);
-            const int32_t mode = q.simple[ri];
-            if (mode != kFinishRow) [[likely]] {
-                uint64_t bits = mode != 0 ? lowBits(q.tx1[ri] - q.tx0[ri] + 1) : q.tileBits[ri];
+            const int32_t number = q.rowNumber[ri];
+            if (q.rowRunCount[ri] >= 0) {
+                if (q.rowRunCount[ri] > 0) append(number, q.rowRunFirst[ri], q.rowRunCount[ri]);
+                return;
+            }
+            if (q.simple[ri] != kFinishRow) {  // D's bits hold several runs
+                const int32_t base = q.rowBase[ri] + q.tx0[ri];
+                uint64_t bits = q.tileBits[ri];
                 while (bits != 0) {
                     const int start = __builtin_ctzll(bits);
                     const uint64_t rest = bits >> start;
                     const int run = ~rest == 0 ? 64 : __builtin_ctzll(~rest);
-                    visit(number, base + static_cast<uint32_t>(start), static_cast<uint32_t>(run));
+                    append(number, base + start, run);
                     bits &= ~lowBits(start + run);
                 }
-                continue;
+                return;
             }
             const CullKind kind = static_cast<CullKind>(q.kind[j]);
             if (j != framed) {
-                view = toViewLight(lights[number - firstNumber], viewFromWorld);
+                view = toViewLight(lights[static_cast<uint32_t>(number) - firstNumber], viewFromWorld);
                 if (kind == CullKind::Vpl)
                     setUpLight<true>(grid, view, frame);
                 else
                     setUpLight<false>(grid, view, frame);
                 framed = j;
             }
-            auto visitSpan = [&](uint32_t first, uint32_t count) { visit(number, first, count); };
+            auto visitSpan = [&](uint32_t first, uint32_t count) { append(number, static_cast<int32_t>(first), static_cast<int32_t>(count)); };
             RowRange row;
             row.tx0 = q.tx0[ri];
             row.tx1 = q.tx1[ri];
@@ -731,7 +781,24 @@ LW_AVX2 void clusterSpansBatchAvx2(const ClusterGrid& grid, const glm::mat4& vie
                 case CullKind::Spot: finishRow<true, false>(grid, view, frame, cf, static_cast<uint32_t>(q.rowBase[ri]), row, visitSpan); break;
                 case CullKind::Vpl: finishRow<false, true>(grid, view, frame, cf, static_cast<uint32_t>(q.rowBase[ri]), row, visitSpan); break;
             }
+        };
+        for (size_t ri = 0; ri < rows; ri += 8) {
+            const int lanes = static_cast<int>(std::min<size_t>(8, rows - ri));
+            const I live = asInt(lanesBelow(lanes));
+            const I count = loadI(q.rowRunCount.data() + ri);
+            q.reserveRuns(runs + 8);
+            if (!_mm256_testz_si256(_mm256_cmpgt_epi32(_mm256_setzero_si256(), count), live)) [[unlikely]] {
+                for (size_t k = ri; k < ri + static_cast<size_t>(lanes); ++k) emitRow(k);
+                continue;
+            }
+            const int mask = _mm256_movemask_ps(asMask(_mm256_and_si256(_mm256_cmpgt_epi32(count, _mm256_setzero_si256()), live)));
+            const Compactor out(mask, runs);
+            out.put(q.runLight, loadI(q.rowNumber.data() + ri));
+            out.put(q.runFirst, loadI(q.rowRunFirst.data() + ri));
+            out.put(q.runCount, count);
+            runs += static_cast<size_t>(__builtin_popcount(static_cast<unsigned>(mask)));
         }
+        sink.fileRuns(q.runLight.data(), q.runFirst.data(), q.runCount.data(), runs);
     }
 }
 
