@@ -10,6 +10,7 @@
 #include <utility>
 
 #include "shared/log.h"
+#include "shared/worker_pool.h"
 
 namespace lw {
 
@@ -127,7 +128,11 @@ void scatterRuns(const uint32_t* spans, size_t words, uint32_t* counts, uint32_t
 
 ClusterAssigner::ClusterAssigner(unsigned threads) {
     threads_ = threads != 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
+    pool_ = std::make_unique<WorkerPool>(threads_);
 }
+ClusterAssigner::~ClusterAssigner() = default;
+ClusterAssigner::ClusterAssigner(ClusterAssigner&&) noexcept = default;
+ClusterAssigner& ClusterAssigner::operator=(ClusterAssigner&&) noexcept = default;
 
 ClusterAssigner::Worker::Worker() : queues(std::make_unique<detail::BatchQueues>()) {}
 ClusterAssigner::Worker::~Worker() = default;
@@ -156,6 +161,7 @@ void ClusterAssigner::runPasses(unsigned workerCount, std::span<const Light> lig
             }
             out.ranges[cl] = ClusterRange{static_cast<uint32_t>(begin), static_cast<uint32_t>(running - begin)};
         }
+        splitScatter(workerCount, out);
         // One spare slot per worker past the end: pass 2's runs write their dead lanes there (trimmed below).
         out.indices.resize(running + workerCount);
         std::copy(globals_.begin(), globals_.end(), out.indices.begin());
@@ -182,15 +188,28 @@ void ClusterAssigner::runPasses(unsigned workerCount, std::span<const Light> lig
             counts[cl] = running;
         }
         sync();
+        // Pass 2 by clusters, not by lights: this thread writes the lists of its own buckets, with every
+        // worker's runs for them, so no two threads write one cluster's list or cursors. Split by lights,
+        // both threads wrote into every cluster's list and the lines they shared went back and forth:
+        // on two cores 10k lights took longer than on one (1.93 against 1.85 ms).
         const uint32_t trash = static_cast<uint32_t>(out.indices.size() - workerCount + w);
-        for (uint32_t k = 0; k < bucketCount_; ++k) {
+        const uint32_t kEnd = scatterSplit_[w + 1];
+        // Where the next thread's clusters begin: an eight-cursor step must not read or write past it.
+        const uint32_t limit = w + 1 < workerCount ? bucketFirst_[kEnd] : UINT32_MAX;
+        for (uint32_t k = scatterSplit_[w]; k < kEnd; ++k) {
+            for (unsigned v = 0; v < workerCount; ++v) {
+                const Worker& from = workers_[v];
+                const uint32_t* spans = from.spans[k].data();
+                const size_t words = static_cast<size_t>(from.bucketCursors[k].at - spans);
+                uint32_t* cursorsOf = workers_[v].counts.data();
 #if LW_CLUSTER_AVX2
-            if (detail::clusterSimdActive()) {
-                detail::scatterRunsAvx2(wk.spans[k].data(), static_cast<size_t>(cursors[k].at - wk.spans[k].data()), counts, out.indices.data(), trash);
-                continue;
-            }
+                if (detail::clusterSimdActive()) {
+                    detail::scatterRunsAvx2(spans, words, cursorsOf, out.indices.data(), trash, limit);
+                    continue;
+                }
 #endif
-            scatterRuns(wk.spans[k].data(), static_cast<size_t>(cursors[k].at - wk.spans[k].data()), counts, out.indices.data());
+                scatterRuns(spans, words, cursorsOf, out.indices.data());
+            }
         }
     };
     if (workerCount <= 1) {
@@ -198,10 +217,8 @@ void ClusterAssigner::runPasses(unsigned workerCount, std::span<const Light> lig
     } else {
         std::barrier barrier(static_cast<std::ptrdiff_t>(workerCount), prefix);
         auto sync = [&] { barrier.arrive_and_wait(); };
-        std::vector<std::jthread> pool;
-        pool.reserve(workerCount - 1);
-        for (unsigned w = 1; w < workerCount; ++w) pool.emplace_back([&, w] { work(w, sync); });
-        work(0, sync);
+        auto job = [&](unsigned w) { work(w, sync); };
+        pool_->run(workerCount, job);
     }
     out.indices.resize(out.indices.size() - workerCount);
 }
@@ -283,6 +300,24 @@ void ClusterAssigner::setBuckets(const ClusterGrid& grid) {
         }
     }
     bucketCount_ = bucket + 1;
+    bucketFirst_.assign(bucketCount_ + 1, grid.clusterCount());
+    for (uint32_t cl = grid.clusterCount(); cl-- > 0;) bucketFirst_[bucketOf_[cl]] = cl;
+}
+
+// Pass 2's buckets per thread, about equal in pairs (the lists' lengths are known once the prefix sum ran).
+void ClusterAssigner::splitScatter(unsigned workerCount, const ClusterLists& out) {
+    scatterSplit_.assign(workerCount + 1, bucketCount_);
+    scatterSplit_[0] = 0;
+    if (workerCount <= 1) return;
+    uint64_t total = 0;
+    for (const ClusterRange& r : out.ranges) total += r.count;
+    uint64_t running = 0;
+    unsigned w = 1;
+    for (uint32_t k = 0; k < bucketCount_ && w < workerCount; ++k) {
+        // Bucket k goes to thread w - 1 while the pairs before it stay below w's share.
+        while (w < workerCount && running >= total * w / workerCount) scatterSplit_[w++] = k;
+        for (uint32_t cl = bucketFirst_[k]; cl < bucketFirst_[k + 1]; ++cl) running += out.ranges[cl].count;
+    }
 }
 
 void ClusterAssigner::assign(const ClusterGrid& grid, const glm::mat4& viewFromWorld, std::span<const Light> lights, ClusterLists& out) {

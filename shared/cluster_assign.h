@@ -24,6 +24,8 @@
 
 namespace lw {
 
+class WorkerPool;
+
 namespace detail {
 struct BatchQueues;
 }
@@ -62,6 +64,9 @@ class ClusterAssigner {
 public:
     // threads: 0 = std::thread::hardware_concurrency(). Threads are used only where they pay (many lights).
     explicit ClusterAssigner(unsigned threads = 0);
+    ~ClusterAssigner();
+    ClusterAssigner(ClusterAssigner&&) noexcept;
+    ClusterAssigner& operator=(ClusterAssigner&&) noexcept;
 
     // Most indices the consumer can hold (e.g. texture width * max rows). Default: unlimited.
     void setIndexCapacity(uint64_t maxIndices) { indexCapacity_ = maxIndices; }
@@ -131,6 +136,7 @@ private:
     void dropToCapacity(std::span<const Light> lights, ClusterLists& out);
 
     unsigned threads_ = 1;
+    std::unique_ptr<WorkerPool> pool_;  // threads_ - 1 helpers, kept between frames
     size_t parallelThreshold_ = 4096;
     uint64_t indexCapacity_ = UINT64_MAX;
     bool warnedDrop_ = false;
@@ -143,7 +149,11 @@ private:
     static constexpr uint32_t kBucketClusters = 256;
     void setBuckets(const ClusterGrid& grid);
     std::vector<uint32_t> bucketOf_;  // per cluster
+    std::vector<uint32_t> bucketFirst_;  // per bucket, its first cluster (+1: the cluster count)
     uint32_t bucketCount_ = 1;
+    // Pass 2: thread w writes the lists of buckets [scatterSplit_[w], scatterSplit_[w + 1]).
+    void splitScatter(unsigned workerCount, const ClusterLists& out);
+    std::vector<uint32_t> scatterSplit_;
     std::vector<uint32_t> globals_;
     AssignStats stats_;
 };

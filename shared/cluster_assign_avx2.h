@@ -804,13 +804,20 @@ LW_AVX2 void clusterSpansBatchAvx2(const ClusterGrid& grid, const glm::mat4& vie
 
 // runPasses' scatter (scatterRuns in shared/cluster_assign.cpp), eight cursors per vector: one load,
 // add and store moves a run's cursors, the eight positions (dead lanes: `trash`) go out by scalar stores.
-LW_AVX2 inline void scatterRunsAvx2(const uint32_t* spans, size_t words, uint32_t* counts, uint32_t* indices, uint32_t trash) {
+// Cursors from `limit` on belong to another thread: a run starting within eight of it goes cluster by
+// cluster.
+LW_AVX2 inline void scatterRunsAvx2(const uint32_t* spans, size_t words, uint32_t* counts, uint32_t* indices, uint32_t trash, uint32_t limit) {
     static_assert(kScatterLanes == 8);
     const v8::I lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), spare = _mm256_set1_epi32(static_cast<int32_t>(trash));
+    const uint32_t lastWhole = limit - std::min(limit, kScatterLanes);  // runs starting past it step singly
     for (size_t at = 0; at < words; at += 3) {
         const uint32_t light = spans[at];
         uint32_t* cursor = counts + spans[at + 1];
         const uint32_t runLength = spans[at + 2];
+        if (spans[at + 1] > lastWhole) [[unlikely]] {
+            for (uint32_t k = 0; k < runLength; ++k) indices[cursor[k]++] = light;
+            continue;
+        }
         const v8::I c = _mm256_loadu_si256(reinterpret_cast<const v8::I*>(cursor));
         const v8::I live = _mm256_cmpgt_epi32(_mm256_set1_epi32(static_cast<int32_t>(std::min(runLength, 8u))), lane);
         _mm256_storeu_si256(reinterpret_cast<v8::I*>(cursor), _mm256_sub_epi32(c, live));

@@ -312,22 +312,47 @@ TEST(ClusterAssign, ConservativeForVplsOfEveryOrientationAndSpheresAtTheEye) {
     expectConservative(g, cam, lights, lists, 22, 6000);
 }
 
+// Threads split pass 1 by lights and pass 2 by buckets of clusters (each thread writes the lists of its
+// own buckets, from every worker's runs, and steps a run cluster by cluster where its eight-cursor step
+// would reach the next thread's cursors): the lists must be the one-thread lists, in light order, for
+// every thread count, on both traversals, on a grid of many buckets, and frame after frame on the same
+// assigner (its helper threads are kept between calls).
 TEST(ClusterAssign, ThreadCountDoesNotChangeTheLists) {
     const Camera cam = testCamera();
-    const ClusterGrid g = ClusterGrid::build(ClusterConfig{}, view1080());
-    const std::vector<Light> lights = awkwardLights(cam, 5000, 5);
-    ClusterLists one, four;
-    ClusterAssigner a1(1), a4(4);
-    a4.setParallelThreshold(1);
-    a1.assign(g, cam.viewFromWorld(), lights, one);
-    a4.assign(g, cam.viewFromWorld(), lights, four);
-    EXPECT_EQ(a4.stats().threads, 4u);
-    ASSERT_EQ(one.indices, four.indices);
-    ASSERT_EQ(one.ranges.size(), four.ranges.size());
-    for (size_t i = 0; i < one.ranges.size(); ++i) {
-        EXPECT_EQ(one.ranges[i].offset, four.ranges[i].offset);
-        EXPECT_EQ(one.ranges[i].count, four.ranges[i].count);
+    const bool simdBefore = clusterSimdEnabled();
+    for (int tilesY : {8, 24}) {
+        ClusterConfig config;
+        config.tilesY = tilesY;
+        const ClusterGrid g = ClusterGrid::build(config, view1080());
+        for (size_t n : {size_t(700), size_t(5000)}) {
+            const std::vector<Light> lights = awkwardLights(cam, n, 5);
+            for (bool simd : {false, true}) {
+                if (simd && !clusterSimdSupported()) continue;
+                setClusterSimd(simd);
+                ClusterLists one;
+                ClusterAssigner a1(1);
+                a1.assign(g, cam.viewFromWorld(), lights, one);
+                for (unsigned threads : {2u, 3u, 4u}) {
+                    ClusterAssigner an(threads);
+                    an.setParallelThreshold(1);
+                    for (int frame = 0; frame < 3; ++frame) {
+                        SCOPED_TRACE(testing::Message() << "tilesY " << tilesY << ", " << n << " lights, simd " << simd << ", " << threads
+                                                        << " threads, frame " << frame);
+                        ClusterLists many;
+                        an.assign(g, cam.viewFromWorld(), lights, many);
+                        EXPECT_EQ(an.stats().threads, std::min<size_t>(threads, n / 256 + 1));  // a thread per 256 lights at most
+                        ASSERT_EQ(one.indices, many.indices);
+                        ASSERT_EQ(one.ranges.size(), many.ranges.size());
+                        for (size_t i = 0; i < one.ranges.size(); ++i) {
+                            EXPECT_EQ(one.ranges[i].offset, many.ranges[i].offset);
+                            EXPECT_EQ(one.ranges[i].count, many.ranges[i].count);
+                        }
+                    }
+                }
+            }
+        }
     }
+    setClusterSimd(simdBefore);
 }
 
 // The batched AVX2 traversal (shared/cluster_assign_avx2.h) mirrors the scalar one operation for
