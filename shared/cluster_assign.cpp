@@ -284,7 +284,8 @@ void ClusterAssigner::RunFiler::grow(uint32_t bucket, size_t words) {
     cursors[bucket] = {v.data() + used, v.data() + v.size()};
 }
 
-void ClusterAssigner::setBuckets(const ClusterGrid& grid) {
+void ClusterAssigner::setBuckets(const ClusterGrid& grid, unsigned workerCount) {
+    const uint32_t clusters = std::clamp(grid.clusterCount() / (4u * std::max(1u, workerCount)), 1u, kBucketClusters);
     bucketOf_.resize(grid.clusterCount());
     uint32_t bucket = 0, bucketStart = 0;
     for (const Cascade& k : grid.cascades()) {
@@ -292,7 +293,7 @@ void ClusterAssigner::setBuckets(const ClusterGrid& grid) {
         const uint32_t rows = static_cast<uint32_t>(k.slices) * static_cast<uint32_t>(k.tilesY);
         for (uint32_t r = 0; r < rows; ++r) {
             const uint32_t start = k.firstCluster + r * tilesX;
-            if (start - bucketStart >= kBucketClusters) {
+            if (start - bucketStart >= clusters) {
                 ++bucket;
                 bucketStart = start;
             }
@@ -329,7 +330,7 @@ void ClusterAssigner::assign(const ClusterGrid& grid, const glm::mat4& viewFromW
     workerCount = static_cast<unsigned>(std::clamp<size_t>(std::min<size_t>(workerCount, lights.size() / 256 + 1), 1, 256));
     if (workers_.size() < workerCount) workers_.resize(workerCount);
     stats_.simd = detail::clusterSimdActive();
-    setBuckets(grid);
+    setBuckets(grid, workerCount);
     if (stats_.simd) {
 #if LW_CLUSTER_AVX2
         runPasses(workerCount, lights, grid.clusterCount(), out, [&](Worker& wk, size_t b, size_t e, auto&& visit) {
@@ -392,7 +393,7 @@ void ClusterAssigner::assignTiles(const ClusterGrid& grid, const std::vector<flo
                 }
             }
     };
-    setBuckets(grid);
+    setBuckets(grid, 1u);
     runPasses(1u, lights, grid.clusterCount(), out, [&](Worker&, size_t b, size_t e, auto&& visit) {
         for (size_t i = b; i < e; ++i) {
             const uint32_t light = static_cast<uint32_t>(i);

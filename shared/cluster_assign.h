@@ -145,9 +145,10 @@ private:
     // cluster are live at once: 3240 clusters at 1080p, one index cache line each, several times the L1
     // cache. So pass 1 files its runs by bucket of about kBucketClusters consecutive clusters, and pass 2
     // takes one bucket at a time, its lines staying in L1. A bucket holds whole tile rows (no run crosses
-    // one), so each cluster's lights stay in light order.
+    // one), so each cluster's lights stay in light order. With threads, pass 2 splits the buckets among
+    // them: at least four buckets per thread (down to one tile row each) keep the split even.
     static constexpr uint32_t kBucketClusters = 256;
-    void setBuckets(const ClusterGrid& grid);
+    void setBuckets(const ClusterGrid& grid, unsigned workerCount);
     std::vector<uint32_t> bucketOf_;  // per cluster
     std::vector<uint32_t> bucketFirst_;  // per bucket, its first cluster (+1: the cluster count)
     uint32_t bucketCount_ = 1;

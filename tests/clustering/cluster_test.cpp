@@ -332,7 +332,7 @@ TEST(ClusterAssign, ThreadCountDoesNotChangeTheLists) {
                 ClusterLists one;
                 ClusterAssigner a1(1);
                 a1.assign(g, cam.viewFromWorld(), lights, one);
-                for (unsigned threads : {2u, 3u, 4u}) {
+                for (unsigned threads : {2u, 3u, 4u, 16u}) {
                     ClusterAssigner an(threads);
                     an.setParallelThreshold(1);
                     for (int frame = 0; frame < 3; ++frame) {
