@@ -327,7 +327,9 @@ void ClusterAssigner::assign(const ClusterGrid& grid, const glm::mat4& viewFromW
     for (size_t i = 0; i < lights.size(); ++i)
         if (lights[i].type == LightType::Directional) globals_.push_back(static_cast<uint32_t>(i));
     unsigned workerCount = lights.size() >= parallelThreshold_ ? threads_ : 1u;
-    workerCount = static_cast<unsigned>(std::clamp<size_t>(std::min<size_t>(workerCount, lights.size() / 256 + 1), 1, 256));
+    // Each thread's share must outweigh waking it and the serial prefix sum (~0.1 ms together): 1024
+    // lights take ~0.18 ms on a core of the CI machine.
+    workerCount = static_cast<unsigned>(std::clamp<size_t>(std::min<size_t>(workerCount, lights.size() / kMinLightsPerThread), 1, 256));
     if (workers_.size() < workerCount) workers_.resize(workerCount);
     stats_.simd = detail::clusterSimdActive();
     setBuckets(grid, workerCount);

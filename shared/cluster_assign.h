@@ -138,6 +138,7 @@ private:
     unsigned threads_ = 1;
     std::unique_ptr<WorkerPool> pool_;  // threads_ - 1 helpers, kept between frames
     size_t parallelThreshold_ = 4096;
+    static constexpr size_t kMinLightsPerThread = 1024;
     uint64_t indexCapacity_ = UINT64_MAX;
     bool warnedDrop_ = false;
     std::vector<Worker> workers_;

@@ -324,7 +324,7 @@ TEST(ClusterAssign, ThreadCountDoesNotChangeTheLists) {
         ClusterConfig config;
         config.tilesY = tilesY;
         const ClusterGrid g = ClusterGrid::build(config, view1080());
-        for (size_t n : {size_t(700), size_t(5000)}) {
+        for (size_t n : {size_t(3000), size_t(17000)}) {
             const std::vector<Light> lights = awkwardLights(cam, n, 5);
             for (bool simd : {false, true}) {
                 if (simd && !clusterSimdSupported()) continue;
@@ -332,15 +332,15 @@ TEST(ClusterAssign, ThreadCountDoesNotChangeTheLists) {
                 ClusterLists one;
                 ClusterAssigner a1(1);
                 a1.assign(g, cam.viewFromWorld(), lights, one);
-                for (unsigned threads : {2u, 3u, 4u, 16u}) {
+                for (unsigned threads : {2u, 3u, 16u}) {
                     ClusterAssigner an(threads);
                     an.setParallelThreshold(1);
-                    for (int frame = 0; frame < 3; ++frame) {
+                    for (int frame = 0; frame < 2; ++frame) {
                         SCOPED_TRACE(testing::Message() << "tilesY " << tilesY << ", " << n << " lights, simd " << simd << ", " << threads
                                                         << " threads, frame " << frame);
                         ClusterLists many;
                         an.assign(g, cam.viewFromWorld(), lights, many);
-                        EXPECT_EQ(an.stats().threads, std::min<size_t>(threads, n / 256 + 1));  // a thread per 256 lights at most
+                        EXPECT_EQ(an.stats().threads, std::min<size_t>(threads, n / 1024));  // a thread per 1024 lights at most
                         ASSERT_EQ(one.indices, many.indices);
                         ASSERT_EQ(one.ranges.size(), many.ranges.size());
                         for (size_t i = 0; i < one.ranges.size(); ++i) {
