@@ -1,8 +1,8 @@
 #pragma once
 // Threads kept between calls for work that is split across cores every frame (the cluster assigner's
 // passes, shared/cluster_assign.cpp). Spawning a thread costs the caller ~45 us and the thread another
-// ~100 us before it runs (measured on the 2-core CI machine): with 16 cores, spawning per frame put
-// 0.7 ms in front of an assignment that takes ~0.1 ms per core. Here the helpers park on a futex
+// ~100 us before it runs (measured on a 2-core machine like CI's): with 16 cores, spawning per frame
+// would put ~0.7 ms (15 x 45 us) in front of shares of ~0.1 ms each. Here the helpers park on a futex
 // (std::atomic wait) between calls, and a call only wakes them.
 #include <atomic>
 #include <cstdint>
