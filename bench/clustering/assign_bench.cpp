@@ -1,5 +1,5 @@
 // CPU cluster light assignment (shared/cluster_assign.h) at 1080p: 1k, 10k, 100k lights; one thread
-// (target: <= 1 ms for 10k lights on one core of the CI machine) and all threads; the batched AVX2
+// (target: <= 1 ms for 10k lights on one core of the CI machine), all threads and 1 ... 16; the batched AVX2
 // traversal and, side by side, the scalar one. Counters: clusters,
 // light-cluster pairs, and the CPU bytes the structures hold.
 #include <benchmark/benchmark.h>
@@ -21,7 +21,7 @@ bool setClusterSimdOrSkip(benchmark::State& state, bool simd) {
     return false;
 }
 
-void assignBench(benchmark::State& state, unsigned threads, bool simd = true) {
+void assignBench(benchmark::State& state, unsigned threads, bool simd = true, int tilesY = 0) {
     if (setClusterSimdOrSkip(state, simd)) return;
     const size_t n = static_cast<size_t>(state.range(0));
     const lw::Camera cam = lw::bench::atriumCamera();
@@ -32,7 +32,7 @@ void assignBench(benchmark::State& state, unsigned threads, bool simd = true) {
     view.nearMeters = cam.nearMeters;
     view.farMeters = cam.farMeters;
     lw::ClusterConfig config;
-    if (state.range(1) > 0) config.tilesY = static_cast<int>(state.range(1));
+    if (tilesY > 0) config.tilesY = tilesY;
     const lw::ClusterGrid grid = lw::ClusterGrid::build(config, view);
     const std::vector<lw::Light> lights = lw::bench::syntheticLights(n);
     lw::ClusterAssigner assigner(threads);
@@ -50,9 +50,12 @@ void assignBench(benchmark::State& state, unsigned threads, bool simd = true) {
     state.counters["lights/s"] = benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate);
 }
 
-void BM_AssignOneThread(benchmark::State& state) { assignBench(state, 1); }
-void BM_AssignAllThreads(benchmark::State& state) { assignBench(state, 0); }
-void BM_AssignOneThreadScalar(benchmark::State& state) { assignBench(state, 1, false); }
+// range(1): cascade-0 tile rows (0 = the ClusterConfig default).
+void BM_AssignOneThread(benchmark::State& state) { assignBench(state, 1, true, static_cast<int>(state.range(1))); }
+void BM_AssignAllThreads(benchmark::State& state) { assignBench(state, 0, true, static_cast<int>(state.range(1))); }
+void BM_AssignOneThreadScalar(benchmark::State& state) { assignBench(state, 1, false, static_cast<int>(state.range(1))); }
+// range(1): threads (the assigner still uses at most one per 1,024 lights).
+void BM_AssignThreads(benchmark::State& state) { assignBench(state, static_cast<unsigned>(state.range(1))); }
 
 void BM_GridBuild1080p(benchmark::State& state) {
     lw::ClusterView view;
@@ -71,6 +74,8 @@ void BM_GridBuild1080p(benchmark::State& state) {
 BENCHMARK(BM_AssignOneThread)->ArgsProduct({{1000, 10000, 100000}, {0}})->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_AssignOneThreadScalar)->ArgsProduct({{1000, 10000, 100000}, {0}})->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_AssignAllThreads)->ArgsProduct({{1000, 10000, 100000}, {0}})->Unit(benchmark::kMillisecond)->UseRealTime();
+// How the cost follows the thread count (the GPU machine has 16 cores, this one 2).
+BENCHMARK(BM_AssignThreads)->ArgsProduct({{10000, 100000}, {1, 2, 4, 8, 16}})->Unit(benchmark::kMillisecond)->UseRealTime();
 // How the cost follows the grid's resolution.
 BENCHMARK(BM_AssignOneThread)->ArgsProduct({{10000}, {4, 6, 8, 12, 16}})->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_GridBuild1080p)->Unit(benchmark::kMillisecond);
