@@ -70,7 +70,7 @@ public:
 
     // Most indices the consumer can hold (e.g. texture width * max rows). Default: unlimited.
     void setIndexCapacity(uint64_t maxIndices) { indexCapacity_ = maxIndices; }
-    // Below this many lights, one thread (spawning costs more than it saves).
+    // Below this many lights, one thread (waking helpers costs more than it saves).
     void setParallelThreshold(size_t lights) { parallelThreshold_ = lights; }
 
     // Assigns `lights` (world space) to every cluster of `grid` they may reach.
