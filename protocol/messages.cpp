@@ -266,6 +266,8 @@ bool serializeDeltaId(Stream& stream, uint32_t& id, bool first, uint32_t previou
     }
     uint64_t gap = uint64_t{id} - previous - 2;
     LW_SERIALIZE_CHECK(stream.serializeVarint(gap));
+    // A 64-bit gap could wrap the sum below back to `previous` or under it: a duplicate or unsorted id.
+    if (gap > UINT32_MAX) return false;
     const uint64_t value = uint64_t{previous} + 2 + gap;
     if (value > UINT32_MAX) return false;
     if constexpr (Stream::isReading) id = static_cast<uint32_t>(value);
@@ -302,6 +304,7 @@ bool serializeCompactDeltaId(Stream& stream, uint32_t& id, bool first, uint32_t 
         LW_SERIALIZE_CHECK(stream.serializeVarint(gap));
     }
     if (gapClass(gap) != cls) return false;  // one encoding per id
+    if (gap > UINT32_MAX) return false;  // as in serializeDeltaId: the sum must not wrap
     const uint64_t value = uint64_t{previous} + 2 + gap;
     if (value > UINT32_MAX) return false;
     if constexpr (Stream::isReading) id = static_cast<uint32_t>(value);

@@ -127,6 +127,45 @@ TEST(HostileInput, HugeCountsAndLengthsAreRejectedBeforeAllocating) {
     EXPECT_FALSE(decodePayload(hello, h, kCtx));
 }
 
+// An id gap is a varint of up to 64 bits; previous + 2 + gap must not wrap back to the previous id or
+// below it (the fuzzer found an update part whose 33 deltas held id 92 twice, which decoded and then
+// could not be encoded again). Both layouts.
+// Two deltas with empty masks, ids 92 and 92 + 2 + gap, the second not dense and its gap a varint (in
+// the compact layout: a new shape, then the gap's varint class and a repeat of the shape).
+std::vector<uint8_t> updateWithIdGap(bool compact, uint64_t gap) {
+    std::vector<uint8_t> bytes;
+    WriteStream w(bytes);
+    uint64_t base = 0, version = 1, count = 2, firstId = 92;
+    uint32_t zeroMask = 0, gapClassVarint = 3;
+    bool no = false, yes = true;
+    bool ok = w.serializeVarint(base) && w.serializeVarint(version) && w.serializeVarint(count) && w.serializeVarint(firstId);
+    if (compact) ok = ok && w.serializeBool(no) && w.serializeBool(no);  // not a known shape, not the short form
+    ok = ok && w.serializeBits(zeroMask, 8) && w.serializeBool(no);      // delta 1: not dense
+    if (compact) ok = ok && w.serializeBits(gapClassVarint, 2);
+    ok = ok && w.serializeVarint(gap);
+    ok = ok && (compact ? w.serializeBool(yes) && w.serializeBool(no) : w.serializeBits(zeroMask, 8));
+    EXPECT_TRUE(ok);
+    return bytes;
+}
+
+// An id gap is a varint of up to 64 bits; previous + 2 + gap must not wrap back to the previous id or
+// below it (the fuzzer found an update part whose 33 deltas held id 92 twice, which decoded and then
+// could not be encoded again). Both layouts.
+TEST(HostileInput, IdGapsThatWrapAroundAreRejected) {
+    for (bool compact : {false, true}) {
+        for (uint64_t gap : {UINT64_MAX - 1, UINT64_MAX, uint64_t{UINT32_MAX} + 1, uint64_t{1} << 63}) {
+            LightUpdate update;
+            EXPECT_FALSE(decodePayload(updateWithIdGap(compact, gap), compact, update, kCtx)) << (compact ? "compact" : "full") << ", gap " << gap;
+        }
+        // The same bytes with a gap that fits decode.
+        LightUpdate update;
+        ASSERT_TRUE(decodePayload(updateWithIdGap(compact, 5000), compact, update, kCtx)) << (compact ? "compact" : "full");
+        ASSERT_EQ(update.deltas.size(), 2u);
+        EXPECT_EQ(update.deltas[1].id, 92u + 2u + 5000u);
+        EXPECT_FALSE(encodeFrame(update, kCtx).empty());
+    }
+}
+
 TEST(HostileInput, RandomStreamsIntoTheFrameReader) {
     std::mt19937 rng(31337);
     size_t frames = 0;
