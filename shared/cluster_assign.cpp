@@ -161,7 +161,7 @@ void ClusterAssigner::runPasses(unsigned workerCount, std::span<const Light> lig
             }
             out.ranges[cl] = ClusterRange{static_cast<uint32_t>(begin), static_cast<uint32_t>(running - begin)};
         }
-        splitScatter(workerCount, out);
+        splitScatter(workerCount, out, running - globals_.size());
         // One spare slot per worker past the end: pass 2's runs write their dead lanes there (trimmed below).
         out.indices.resize(running + workerCount);
         std::copy(globals_.begin(), globals_.end(), out.indices.begin());
@@ -198,10 +198,10 @@ void ClusterAssigner::runPasses(unsigned workerCount, std::span<const Light> lig
         const uint32_t limit = w + 1 < workerCount ? bucketFirst_[kEnd] : UINT32_MAX;
         for (uint32_t k = scatterSplit_[w]; k < kEnd; ++k) {
             for (unsigned v = 0; v < workerCount; ++v) {
-                const Worker& from = workers_[v];
+                Worker& from = workers_[v];
                 const uint32_t* spans = from.spans[k].data();
                 const size_t words = static_cast<size_t>(from.bucketCursors[k].at - spans);
-                uint32_t* cursorsOf = workers_[v].counts.data();
+                uint32_t* cursorsOf = from.counts.data();
 #if LW_CLUSTER_AVX2
                 if (detail::clusterSimdActive()) {
                     detail::scatterRunsAvx2(spans, words, cursorsOf, out.indices.data(), trash, limit);
@@ -306,17 +306,15 @@ void ClusterAssigner::setBuckets(const ClusterGrid& grid, unsigned workerCount) 
 }
 
 // Pass 2's buckets per thread, about equal in pairs (the lists' lengths are known once the prefix sum ran).
-void ClusterAssigner::splitScatter(unsigned workerCount, const ClusterLists& out) {
+void ClusterAssigner::splitScatter(unsigned workerCount, const ClusterLists& out, uint64_t pairs) {
     scatterSplit_.assign(workerCount + 1, bucketCount_);
     scatterSplit_[0] = 0;
     if (workerCount <= 1) return;
-    uint64_t total = 0;
-    for (const ClusterRange& r : out.ranges) total += r.count;
     uint64_t running = 0;
     unsigned w = 1;
     for (uint32_t k = 0; k < bucketCount_ && w < workerCount; ++k) {
         // Bucket k goes to thread w - 1 while the pairs before it stay below w's share.
-        while (w < workerCount && running >= total * w / workerCount) scatterSplit_[w++] = k;
+        while (w < workerCount && running >= pairs * w / workerCount) scatterSplit_[w++] = k;
         for (uint32_t cl = bucketFirst_[k]; cl < bucketFirst_[k + 1]; ++cl) running += out.ranges[cl].count;
     }
 }

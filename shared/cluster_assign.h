@@ -154,7 +154,7 @@ private:
     std::vector<uint32_t> bucketFirst_;  // per bucket, its first cluster (+1: the cluster count)
     uint32_t bucketCount_ = 1;
     // Pass 2: thread w writes the lists of buckets [scatterSplit_[w], scatterSplit_[w + 1]).
-    void splitScatter(unsigned workerCount, const ClusterLists& out);
+    void splitScatter(unsigned workerCount, const ClusterLists& out, uint64_t pairs);
     std::vector<uint32_t> scatterSplit_;
     std::vector<uint32_t> globals_;
     AssignStats stats_;
