@@ -61,14 +61,39 @@ struct Args {
     bool pageTable = false;
 };
 
+constexpr const char* kUsage =
+    "usage: clustered_bench [--scene FILE.gltf] [--width W] [--height H] [--lights N,N,...]\n"
+    "                       [--modes clustered,clustered-forward,tiled,brute] [--brute-max N] [--frames F] [--tile PX]\n"
+    "                       [--overlap K] [--seed S] [--traversal group|thread] [--page-table] [--5d [--normal-grid N]]\n"
+    "                       [--lighting-table [--views V] [--normal-grid N]]\n";
+
+[[noreturn]] void help() {
+    std::printf(
+        "clustered_bench: GPU time per pass of the GL 4.5 clustered deferred/forward path with N random lights,\n"
+        "beside tiled deferred and brute force; lighting computations and GPU memory of the last frame.\n\n"
+        "%s\n"
+        "  --scene FILE        glTF scene (default scenes/atrium/atrium.gltf)\n"
+        "  --width W --height H  render size (default 1920x1080)\n"
+        "  --lights LIST       light counts to run (default 1000,10000,100000,1000000)\n"
+        "  --modes LIST        clustered (deferred), clustered-forward, tiled (deferred), brute\n"
+        "  --brute-max N       brute force only up to N lights (default 10000)\n"
+        "  --frames F          timed frames, the median is printed (default 7)\n"
+        "  --tile PX           screen tile of clusters and of the tiled baseline (default 32)\n"
+        "  --overlap K         lights reaching an average point of the volume (sets the ranges; default 8)\n"
+        "  --seed S            light placement seed (default 1)\n"
+        "  --traversal T       BVH traversal per cluster: group (32 lanes, default) or thread\n"
+        "  --page-table        active clusters through the page table instead of dense flags\n"
+        "  --5d                5D cluster keys (position and normal cone)\n"
+        "  --normal-grid N     normal cells per cube face for 5D (default 3)\n"
+        "  --lighting-table    lighting computations of exact, tiled, 3D and 5D clustering along the scene's\n"
+        "                      camera path instead of timings (--views V views, default 5)\n"
+        "  -h, --help          this text\n",
+        kUsage);
+    std::exit(0);
+}
+
 [[noreturn]] void usage(const std::string& bad) {
-    std::fprintf(stderr,
-                 "clustered_bench: bad argument '%s'\n"
-                 "usage: clustered_bench [--scene FILE.gltf] [--width W] [--height H] [--lights N,N,...]\n"
-                 "                       [--modes clustered,clustered-forward,tiled,brute] [--brute-max N] [--frames F] [--tile PX]\n"
-                 "                       [--overlap K] [--seed S] [--traversal group|thread] [--page-table] [--5d [--normal-grid N]]\n"
-                 "                       [--lighting-table [--views V] [--normal-grid N]]\n",
-                 bad.c_str());
+    std::fprintf(stderr, "clustered_bench: bad argument '%s' (--help lists them)\n%s", bad.c_str(), kUsage);
     std::exit(2);
 }
 
@@ -77,7 +102,7 @@ Args parse(int argc, char** argv) {
     for (int i = 1; i < argc; ++i) {
         const std::string s = argv[i];
         auto next = [&]() -> std::string {
-            if (i + 1 >= argc) usage(s);
+            if (i + 1 >= argc) usage(s + " (needs a value)");
             return argv[++i];
         };
         auto number = [&](const std::string& v, double lo, double hi) {
@@ -86,7 +111,8 @@ Args parse(int argc, char** argv) {
             if (end == v.c_str() || *end != '\0' || x < lo || x > hi) usage(s + " " + v);
             return x;
         };
-        if (s == "--scene") a.scene = next();
+        if (s == "-h" || s == "--help") help();
+        else if (s == "--scene") a.scene = next();
         else if (s == "--width") a.width = int(number(next(), 16, 16384));
         else if (s == "--height") a.height = int(number(next(), 16, 16384));
         else if (s == "--frames") a.frames = int(number(next(), 1, 1000));

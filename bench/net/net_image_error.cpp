@@ -149,7 +149,13 @@ bool clientImage(const std::string& scenePath, const std::string& server, size_t
 
 int runScene(const std::string& name, const Options& opt) {
     const std::string path = std::string(LIGHTWIRE_SCENES_DIR) + "/" + name + "/" + name + ".gltf";
-    const Scene scene = loadScene(path);
+    Scene scene;
+    try {
+        scene = loadScene(path);
+    } catch (const SceneError& e) {
+        std::fprintf(stderr, "net_image_error: %s\n", e.what());
+        return 2;
+    }
     const protocol::QuantizationContext ctx{quantizationBoundsFor(scene)};
 
     const std::vector<Light> full = solve(scene, opt.vpls);

@@ -9,6 +9,7 @@
 // Usage: net_memory [--scene atrium] [--vpls 4096] [--clients 1000] [--seconds 15]
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <string>
@@ -152,11 +153,33 @@ int main(int argc, char** argv) {
     uint32_t vpls = 4096;
     size_t clients = 1000;
     int seconds = 15;
-    for (int i = 1; i + 1 < argc; i += 2) {
-        if (!std::strcmp(argv[i], "--scene")) scene = argv[i + 1];
-        else if (!std::strcmp(argv[i], "--vpls")) vpls = static_cast<uint32_t>(std::stoul(argv[i + 1]));
-        else if (!std::strcmp(argv[i], "--clients")) clients = std::stoul(argv[i + 1]);
-        else if (!std::strcmp(argv[i], "--seconds")) seconds = std::stoi(argv[i + 1]);
+    constexpr const char* kUsage = "usage: net_memory [--scene NAME] [--vpls N] [--clients C] [--seconds S]\n";
+    for (int i = 1; i < argc; ++i) {
+        const std::string flag = argv[i];
+        if (flag == "-h" || flag == "--help") {
+            std::printf("net_memory: the lightwire-server's resident memory per connected client, and with a stalled and\n"
+                        "a lagging client while the lights move (read through its /metrics port).\n\n%s\n"
+                        "  --scene NAME  a scene of the build's scenes folder (default atrium)\n"
+                        "  --vpls N      VPLs the server solves for (default 4096)\n"
+                        "  --clients C   clients for the per-client figure; 0 runs only the slow-client part (default 1000)\n"
+                        "  --seconds S   how long the slow clients are watched (default 15)\n",
+                        kUsage);
+            return 0;
+        }
+        // Every flag takes a value; numbers must be whole and in range, or nothing runs.
+        const char* value = i + 1 < argc ? argv[++i] : nullptr;
+        char* end = nullptr;
+        const unsigned long long number = value != nullptr ? std::strtoull(value, &end, 10) : 0;
+        const bool whole = value != nullptr && end != value && *end == '\0' && value[0] != '-';
+        if (flag == "--scene" && value != nullptr) scene = value;
+        else if (flag == "--vpls" && whole && number >= 1 && number <= (1u << 24)) vpls = static_cast<uint32_t>(number);
+        else if (flag == "--clients" && whole && number <= 100000) clients = static_cast<size_t>(number);
+        else if (flag == "--seconds" && whole && number >= 1 && number <= 3600) seconds = static_cast<int>(number);
+        else {
+            std::fprintf(stderr, "net_memory: bad argument '%s%s%s' (--help lists them)\n%s", flag.c_str(), value ? " " : "",
+                         value ? value : "", kUsage);
+            return 2;
+        }
     }
     const bool onlySlow = clients == 0;
     if (test::raiseDescriptorLimit() < clients + 64) {

@@ -92,6 +92,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
 #ifdef LW_FUZZ_MAIN
 #include <algorithm>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -100,6 +101,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
 int main(int argc, char** argv) {
     std::vector<std::filesystem::path> files;
     for (int i = 1; i < argc; ++i) {
+        if (std::strcmp(argv[i], "-h") == 0 || std::strcmp(argv[i], "--help") == 0) {
+            std::printf("usage: protocol_fuzz_replay FILE|DIR ...\n"
+                        "Decodes each file (every regular file of each DIR) as the fuzz target does: a crash or a\n"
+                        "sanitizer report names a decoder bug; exit 0 when all decode without one.\n");
+            return 0;
+        }
         const std::filesystem::path path(argv[i]);
         std::error_code error;
         if (std::filesystem::is_directory(path, error)) {

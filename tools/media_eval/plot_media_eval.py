@@ -30,16 +30,25 @@ def interp_loglog(x, xs, ys):
 
 
 def main():
+    if len(sys.argv) == 2 and sys.argv[1] in ("-h", "--help"):
+        print(__doc__.strip())
+        return
     if len(sys.argv) != 2:
         sys.exit(__doc__)
     path = Path(sys.argv[1])
-    rows = list(csv.DictReader(path.open()))
+    try:
+        rows = list(csv.DictReader(path.open()))
+    except OSError as e:
+        sys.exit(f"lightwire-media-eval-plot: cannot read {path}: {e.strerror}")
     if not rows:
         sys.exit(f"{path}: no rows")
-    for r in rows:
-        for k in ("ms", "shared_ms", "rel_l1", "rel_rmse", "rel_l1_vs_shadowmap", "first_ms"):
-            r[k] = float(r[k])
-        r["steps"] = int(r["steps"])
+    try:
+        for r in rows:
+            for k in ("ms", "shared_ms", "rel_l1", "rel_rmse", "rel_l1_vs_shadowmap", "first_ms"):
+                r[k] = float(r[k])
+            r["steps"] = int(r["steps"])
+    except (KeyError, TypeError, ValueError) as e:
+        sys.exit(f"{path}: not a lightwire-media-eval CSV (column {e} missing or not a number)")
     ref = [r for r in rows if r["method"] == "reference"]
     lv = [r for r in rows if r["method"] == "lightvolume"]
     rm = sorted((r for r in rows if r["method"] == "raymarch"), key=lambda r: r["steps"])
