@@ -57,9 +57,10 @@ ClusterGrid ClusterGrid::build(const ClusterConfig& config, const ClusterView& v
         const int tilePx = tilePx0 << c;
         logDone += logRange * std::pow(weight, static_cast<float>(c)) / weightSum;
         const float end = c + 1 == cascades ? v.farMeters : cascadesBegin * std::exp(logDone);
-        // Cube-shaped: a slice is as deep (relative to its depth) as a tile is wide at that depth.
+        // A slice is sliceDepthScale times as deep (relative to its depth) as a tile is wide at that depth.
         const float tileWidthPerDepth = 2.0f * g.tanHalfY_ * static_cast<float>(tilePx) / static_cast<float>(v.height);
-        const int slices = static_cast<int>(std::ceil(std::log(end / begin) / std::log1p(tileWidthPerDepth) - 1e-3f));
+        const float sliceDepthPerDepth = tileWidthPerDepth * std::clamp(config.sliceDepthScale, 0.05f, 100.0f);
+        const int slices = static_cast<int>(std::ceil(std::log(end / begin) / std::log1p(sliceDepthPerDepth) - 1e-3f));
         g.cascades_.push_back(makeCascade(begin, end, slices, tilePx, v));
         begin = end;
     }

@@ -1,7 +1,7 @@
 # Clustering benchmarks (Google Benchmark) and harnesses that print tables.
 #   cluster_assign_bench     CPU assignment time, 1k/10k/100k lights at 1080p (one thread, all threads)
 add_executable(cluster_assign_bench assign_bench.cpp)
-target_link_libraries(cluster_assign_bench PRIVATE lightwire_shared benchmark::benchmark benchmark::benchmark_main lightwire_warnings)
+target_link_libraries(cluster_assign_bench PRIVATE lightwire_shared benchmark::benchmark lightwire_warnings)
 
 #   cluster_lighting_table   lighting computations (clustered / tiled / brute / exact) on atrium views with
 #                            heat maps; --memory: bytes of the cluster structures; --frame-time: GPU frame time

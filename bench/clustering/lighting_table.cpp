@@ -5,6 +5,9 @@
 //     Lighting computations (light-sample pairs evaluated) per view of the camera path for clustered,
 //     tiled and brute-force shading, next to the exact number of lights that reach each pixel
 //     (DESIGN.md "Clustering": the hardware-independent figure of merit). Heat maps per view and mode.
+//   cluster_lighting_table ... --clustered-only [--cluster-tiles 8 --cascades 3 --cascade-weight 0.5 --near-slab 8
+//                          --slice-depth 1]
+//     The clustered column alone, on any grid (bench/clustering/grid_sweep.py sweeps them).
 //   cluster_lighting_table --memory [--lights 65536] [--width 1920 --height 1080]
 //     CPU and GPU bytes of the cluster structures (and the light data) for one frame.
 //   cluster_lighting_table --frame-time [--lights 4096] [--width 1920 --height 1080] [--frames 30]
@@ -79,7 +82,8 @@ int main(int argc, char** argv) {
     int views = 5, width = 320, height = 180, frames = 30, tilesY = 0, tilePx = 0;
     float heatmapMax = 64.0f;
     size_t lightCount = 4096;
-    bool memory = false, frameTime = false;
+    bool memory = false, frameTime = false, clusteredOnly = false;
+    ClusterConfig config;
     CLI::App app{"clustering figures of merit: lighting computations, memory, GPU frame time"};
     app.add_option("--scene", sceneName)->capture_default_str();
     app.add_option("--path", pathName, "camera path of the scene's sidecar")->capture_default_str();
@@ -88,8 +92,16 @@ int main(int argc, char** argv) {
     app.add_option("--width", width)->capture_default_str();
     app.add_option("--height", height)->capture_default_str();
     app.add_option("--frames", frames, "--frame-time: frames to time")->capture_default_str();
-    app.add_option("--cluster-tiles", tilesY, "rows of tiles in the nearest cascade (default: ClusterConfig's)");
-    app.add_option("--tile-px", tilePx, "tiled shading's tile size (default: the nearest cascade's)");
+    app.add_option("--cluster-tiles", tilesY, "rows of tiles in the nearest cascade (default: ClusterConfig's)")->check(CLI::Range(1, 4096));
+    app.add_option("--cascades", config.cascadeCount, "cluster cascades after the near slab")->check(CLI::Range(1, kMaxCascades - 1))->capture_default_str();
+    app.add_option("--cascade-weight", config.cascadeLogWeight, "cascade c spans weight^c of cascade 0's log-depth range")
+        ->check(CLI::Range(0.05f, 20.0f))->capture_default_str();
+    app.add_option("--near-slab", config.nearSlabFactor, "depths below near x this form one slab of cascade-0 tiles")
+        ->check(CLI::Range(1.0f, 1e4f))->capture_default_str();
+    app.add_option("--slice-depth", config.sliceDepthScale, "slice depth over tile width (1: cube-shaped clusters)")
+        ->check(CLI::Range(0.05f, 100.0f))->capture_default_str();
+    app.add_option("--tile-px", tilePx, "tiled shading's tile size (default: the viewport height / 8)")->check(CLI::Range(1, 4096));
+    app.add_flag("--clustered-only", clusteredOnly, "lighting computations of clustered shading alone (no tiled, brute or exact)");
     app.add_option("--heatmaps", heatmaps, "directory for heat-map PNGs (lights evaluated per pixel)");
     app.add_option("--heatmap-max", heatmapMax, "lights per pixel drawn red in the heat maps")->capture_default_str();
     app.add_flag("--memory", memory, "print the bytes of the cluster structures for one frame");
@@ -112,7 +124,6 @@ int main(int argc, char** argv) {
     const std::vector<Light> lights = surfaceVpls(scene, lightCount, 1);
     std::printf("context: %s\nscene:   %s, %zu lights (%zu VPLs on its surfaces + %zu primary), %dx%d\n", context->description().c_str(),
                 scene.sourcePath.string().c_str(), lights.size(), lightCount, scene.lights.size(), width, height);
-    ClusterConfig config;
     if (tilesY > 0) config.tilesY = tilesY;
 
     if (memory) {
@@ -190,7 +201,7 @@ int main(int argc, char** argv) {
         params.camera = cameraOnPath(scene, pathName, t).value_or(scene.camera);
         double evaluated[3] = {0, 0, 0}, exact = 0.0, assignMs[3] = {0, 0, 0};
         const gl::ShadingMode modes[3] = {gl::ShadingMode::Clustered, gl::ShadingMode::Tiled, gl::ShadingMode::Brute};
-        for (int m = 0; m < 3; ++m) {
+        for (int m = 0; m < (clusteredOnly ? 1 : 3); ++m) {
             target.bind();
             renderer->render(params, modes[m], gl::OutputMode::Counts, width, height);
             const std::vector<float> rgba = target.readRgba();
@@ -223,8 +234,9 @@ int main(int argc, char** argv) {
         sums[2] += evaluated[1];
         sums[3] += evaluated[2];
     }
-    std::printf("%-6s %12.0f %12.0f %12.0f %12.0f %10.2f %10.2f\n", "all", sums[0], sums[1], sums[2], sums[3], sums[1] / std::max(1.0, sums[0]),
-                sums[2] / std::max(1.0, sums[0]));
+    std::printf("%-6s %12.0f %12.0f %12.0f %12.0f %10.2f %10.2f\n", "all", sums[0], sums[1], sums[2], sums[3], sums[0] > 0 ? sums[1] / sums[0] : 0.0,
+                sums[0] > 0 ? sums[2] / sums[0] : 0.0);
+    if (clusteredOnly) std::printf("(--clustered-only: exact, tiled and brute not run, shown as 0)\n");
     std::printf("(heat maps: blue = 1 light, red = %.0f+ lights evaluated per pixel%s)\n", heatmapMax,
                 heatmaps.empty() ? "; --heatmaps DIR writes them" : (", in " + heatmaps).c_str());
     return 0;

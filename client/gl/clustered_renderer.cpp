@@ -334,11 +334,7 @@ void ClusteredRenderer::render(const FrameParams& params, ShadingMode mode, Outp
         }
     }
     if (mode == ShadingMode::Tiled) {
-        if (!haveGrid_ || !(builtView_ == view)) {
-            grid_ = ClusterGrid::build(config_, view);
-            haveGrid_ = true;
-        }
-        const int tilePx = tilePx_ > 0 ? tilePx_ : grid_.cascades().front().tilePx;
+        const int tilePx = tilePx_ > 0 ? tilePx_ : (height + kTiledTileRows - 1) / kTiledTileRows;
         if (tiles_.clusterCount() == 0 || !(tiles_.view() == view) || tiles_.cascades().front().tilePx != tilePx) tiles_ = ClusterGrid::buildTiles(tilePx, view);
         grid = &tiles_;
         timer_.begin("DepthPrepass");

@@ -30,6 +30,11 @@
 namespace lw::gl {
 
 enum class ShadingMode { Clustered, Tiled, Brute };
+
+// Tiled shading's default tile: the viewport height over this many rows (135 px at 1080p), the tile of
+// the clustered grid's nearest cascade before its defaults changed (shared/cluster.h), so that the tiled
+// baseline's figures stay comparable across grids.
+inline constexpr int kTiledTileRows = 8;
 const char* toString(ShadingMode mode);
 bool parseShadingMode(const std::string& text, ShadingMode& mode);
 
@@ -66,7 +71,7 @@ public:
     void render(const FrameParams& params, ShadingMode mode, OutputMode output, int width, int height);
 
     void setHeatmapMax(float lights) { heatmapMax_ = lights; }
-    // Tiled shading's tile size in pixels; 0 = cascade 0's tile of the clustered grid (the default).
+    // Tiled shading's tile size in pixels; 0 (the default) = the viewport height / kTiledTileRows.
     void setTilePx(int px) { tilePx_ = px; }
     void setAssignThreads(unsigned threads);
     // Lowers the capacities below what this GPU's textures hold (0: keep the GPU's), as a smaller GPU

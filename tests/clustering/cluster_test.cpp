@@ -55,17 +55,28 @@ TEST(ClusterGrid, CascadesAreContiguousAndCoarsenWithDepth) {
     std::printf("1080p grid: %u clusters in %zu cascades\n", g.clusterCount(), cs.size());
 }
 
-TEST(ClusterGrid, ClustersAreRoughlyCubes) {
-    const ClusterGrid g = ClusterGrid::build(ClusterConfig{}, view1080());
-    for (int c = 0; c < static_cast<int>(g.cascades().size()); ++c) {
-        const Cascade& k = g.cascades()[static_cast<size_t>(c)];
-        if (k.slices == 1) continue;  // the near slab
-        for (int s = 0; s < k.slices; ++s) {
-            const float d0 = g.sliceBegin(c, s), d1 = g.sliceBegin(c, s + 1);
-            const float depthExtent = d1 - d0;
-            const float width = 2.0f * g.tanHalfY() * static_cast<float>(k.tilePx) / 1080.0f * 0.5f * (d0 + d1);
-            EXPECT_GT(depthExtent / width, 0.6f) << "cascade " << c << " slice " << s;
-            EXPECT_LT(depthExtent / width, 1.5f) << "cascade " << c << " slice " << s;
+// A slice is sliceDepthScale times as deep (relative to its depth) as a tile is wide there: cube-shaped
+// clusters at 1 (Paper IV's exponential slicing), the default's deeper ones, a coarse grid's few slices.
+TEST(ClusterGrid, SlicesAreAsDeepAsTheConfigSays) {
+    ClusterConfig cube;
+    cube.sliceDepthScale = 1.0f;
+    ClusterConfig coarse;
+    coarse.tilesY = 4;
+    coarse.cascadeCount = 3;
+    coarse.sliceDepthScale = 3.0f;
+    for (const ClusterConfig& config : {ClusterConfig{}, cube, coarse}) {
+        const ClusterGrid g = ClusterGrid::build(config, view1080());
+        for (int c = 0; c < static_cast<int>(g.cascades().size()); ++c) {
+            const Cascade& k = g.cascades()[static_cast<size_t>(c)];
+            if (k.slices == 1) continue;  // the near slab
+            const float tileWidthPerDepth = 2.0f * g.tanHalfY() * static_cast<float>(k.tilePx) / 1080.0f;
+            for (int s = 0; s < k.slices; ++s) {
+                const float d0 = g.sliceBegin(c, s), d1 = g.sliceBegin(c, s + 1);
+                // Whole slices fill the cascade, so they come out a little thinner (0.94 at worst here), never deeper.
+                const float ratio = (d1 - d0) / (d0 * tileWidthPerDepth) / config.sliceDepthScale;
+                EXPECT_GT(ratio, 0.85f) << "scale " << config.sliceDepthScale << " cascade " << c << " slice " << s;
+                EXPECT_LT(ratio, 1.001f) << "scale " << config.sliceDepthScale << " cascade " << c << " slice " << s;
+            }
         }
     }
 }
