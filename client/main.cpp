@@ -58,7 +58,7 @@ struct Options {
 
 double mib(size_t bytes) { return static_cast<double>(bytes) / (1024.0 * 1024.0); }
 
-// The headless summary line of the light-to-pixel mapping, e.g. "clustered: 3240 clusters, ...".
+// The headless summary line of the light-to-pixel mapping, e.g. "clustered: 894 clusters, ...".
 std::string shadingSummary(const lw::gl::ClusteredRenderer& r) {
     const auto& s = r.stats();
     if (s.mode == lw::gl::ShadingMode::Brute) return fmt::format("brute force, light data {:.2f} MiB GPU", mib(s.lightGpuBytes));

@@ -30,7 +30,6 @@ GRIDS = """
 8 3 0.5 32 1
 6 2 0.3 32 1
 6 2 0.4 32 1.25
-6 2 0.3 32 1.6
 6 2 0.3 24 1.4
 6 2 0.3 64 1.4
 6 3 0.3 32 1.4
@@ -81,7 +80,7 @@ def main():
         if not os.access(a.build / tool, os.X_OK):
             sys.exit(f"grid_sweep: {a.build / tool} not found (build it: ninja -C {a.build} {tool})")
     text = a.grids.read_text() if a.grids else GRIDS
-    grids = [tuple(l.split()) for l in text.splitlines() if l.strip() and not l.startswith("#")]
+    grids = list(dict.fromkeys(tuple(l.split()) for l in text.splitlines() if l.strip() and not l.startswith("#")))
     for g in grids:
         if len(g) != 5:
             sys.exit(f"grid_sweep: '{' '.join(g)}' is not ROWS CASCADES WEIGHT SLAB DEPTH")
@@ -134,11 +133,12 @@ def main():
         marker = ("*" if i == 0 else "X" if i == 1 else "o") if not a.grids else "o"
         ax.scatter(best[g], ratio[g]["atrium"], color="tab:red" if on_front else "tab:blue", marker=marker,
                    s=140 if marker != "o" else 36, zorder=3)
-        ax.annotate(" ".join(g), (best[g], ratio[g]["atrium"]), fontsize=7, xytext=(4, 3), textcoords="offset points")
+        if on_front or marker != "o":  # the others unlabelled: they crowd the front
+            ax.annotate(" ".join(g), (best[g], ratio[g]["atrium"]), fontsize=7, xytext=(5, 3), textcoords="offset points")
     ax.axvline(1.0, color="grey", linestyle="--", linewidth=1)
     ax.set_xlabel("CPU assignment, 10k lights, 1080p, one core [ms]")
     ax.set_ylabel("atrium: clustered / exact lighting computations")
-    ax.set_title("Cluster grids (rows cascades weight slab depth); red: Pareto-optimal, "
+    ax.set_title("Cluster grids (rows cascades weight slab depth)\nred: Pareto-optimal (labelled), "
                  "star: default, cross: previous default", fontsize=9)
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
