@@ -22,6 +22,7 @@
 #include "server/lighting_solver.h"
 #include "shared/log.h"
 #include "shared/scene.h"
+#include "bench/net/bench_flags.h"
 #include "tests/net/load_clients.h"
 #include "tests/net/net_test_util.h"
 
@@ -216,38 +217,21 @@ void cpuTable(const std::vector<std::vector<Light>>& ticks, const protocol::Boun
 }  // namespace
 
 int main(int argc, char** argv) {
-    uint32_t vpls = 4096;
-    int ticks = 30;
-    size_t clients = 1000;
+    unsigned long long vpls = 4096, ticks = 30, clients = 1000;
     std::string sceneName = "atrium";
-    constexpr const char* kUsage = "usage: net_bench [--vpls N] [--ticks T] [--clients C] [--scene NAME]\n";
-    for (int i = 1; i < argc; ++i) {
-        const std::string flag = argv[i];
-        if (flag == "-h" || flag == "--help") {
-            std::printf("net_bench: bytes per changed VPL and per client on the wire (base, field deltas, zstd, compact\n"
-                        "layout), and the server's CPU per client per update with C loopback clients at 10 Hz.\n\n%s\n"
-                        "  --vpls N      VPLs the server solves for (default 4096)\n"
-                        "  --ticks T     solver ticks for the wire tables (default 30)\n"
-                        "  --clients C   loopback clients for the CPU figure (default 1000)\n"
-                        "  --scene NAME  a scene of the build's scenes folder (default atrium)\n",
-                        kUsage);
-            return 0;
-        }
-        // Every flag takes a value; numbers must be whole and in range, or nothing runs.
-        const char* value = i + 1 < argc ? argv[++i] : nullptr;
-        char* end = nullptr;
-        const unsigned long long number = value != nullptr ? std::strtoull(value, &end, 10) : 0;
-        const bool whole = value != nullptr && end != value && *end == '\0' && value[0] != '-';
-        if (flag == "--scene" && value != nullptr) sceneName = value;
-        else if (flag == "--vpls" && whole && number >= 1 && number <= (1u << 24)) vpls = static_cast<uint32_t>(number);
-        else if (flag == "--ticks" && whole && number >= 2 && number <= 100000) ticks = static_cast<int>(number);
-        else if (flag == "--clients" && whole && number >= 1 && number <= 100000) clients = static_cast<size_t>(number);
-        else {
-            std::fprintf(stderr, "net_bench: bad argument '%s%s%s' (--help lists them)\n%s", flag.c_str(), value ? " " : "",
-                         value ? value : "", kUsage);
-            return 2;
-        }
-    }
+    lw::bench::BenchFlags flags("net_bench",
+                                "net_bench: bytes per changed VPL and per client on the wire (base, field deltas, zstd, compact\n"
+                                "layout), and the server's CPU per client per update with C loopback clients at 10 Hz.",
+                                "usage: net_bench [--vpls N] [--ticks T] [--clients C] [--scene NAME]\n",
+                                "  --vpls N      VPLs the server solves for (default 4096)\n"
+                                "  --ticks T     solver ticks for the wire tables (default 30)\n"
+                                "  --clients C   loopback clients for the CPU figure (default 1000)\n"
+                                "  --scene NAME  a scene of the build's scenes folder (default atrium)\n");
+    flags.number("--vpls", vpls, 1, 1u << 24);
+    flags.number("--ticks", ticks, 2, 100000);
+    flags.number("--clients", clients, 1, 100000);
+    flags.text("--scene", sceneName);
+    if (const int rc = flags.parse(argc, argv); rc >= 0) return rc;
     lw::log::setLevel(lw::log::Level::Error);  // 1000 sessions closing at the end would each warn
     constexpr double kHz = 10.0;
     Scene scene;

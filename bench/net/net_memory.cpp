@@ -16,6 +16,7 @@
 
 #include "protocol/messages.h"
 #include "tests/integration/process.h"
+#include "bench/net/bench_flags.h"
 #include "tests/net/load_clients.h"
 #include "tests/net/net_test_util.h"
 
@@ -150,40 +151,23 @@ int slowClients(const std::string& scene, uint32_t vpls, int seconds) {
 int main(int argc, char** argv) {
     std::setvbuf(stdout, nullptr, _IOLBF, 0);  // tables appear as they are measured
     std::string scene = "atrium";
-    uint32_t vpls = 4096;
-    size_t clients = 1000;
-    int seconds = 15;
-    constexpr const char* kUsage = "usage: net_memory [--scene NAME] [--vpls N] [--clients C] [--seconds S]\n";
-    for (int i = 1; i < argc; ++i) {
-        const std::string flag = argv[i];
-        if (flag == "-h" || flag == "--help") {
-            std::printf("net_memory: the lightwire-server's resident memory per connected client, and with a stalled and\n"
-                        "a lagging client while the lights move (read through its /metrics port).\n\n%s\n"
-                        "  --scene NAME  a scene of the build's scenes folder (default atrium)\n"
-                        "  --vpls N      VPLs the server solves for (default 4096)\n"
-                        "  --clients C   clients for the per-client figure; 0 runs only the slow-client part (default 1000)\n"
-                        "  --seconds S   how long the slow clients are watched (default 15)\n",
-                        kUsage);
-            return 0;
-        }
-        // Every flag takes a value; numbers must be whole and in range, or nothing runs.
-        const char* value = i + 1 < argc ? argv[++i] : nullptr;
-        char* end = nullptr;
-        const unsigned long long number = value != nullptr ? std::strtoull(value, &end, 10) : 0;
-        const bool whole = value != nullptr && end != value && *end == '\0' && value[0] != '-';
-        if (flag == "--scene" && value != nullptr) scene = value;
-        else if (flag == "--vpls" && whole && number >= 1 && number <= (1u << 24)) vpls = static_cast<uint32_t>(number);
-        else if (flag == "--clients" && whole && number <= 100000) clients = static_cast<size_t>(number);
-        else if (flag == "--seconds" && whole && number >= 1 && number <= 3600) seconds = static_cast<int>(number);
-        else {
-            std::fprintf(stderr, "net_memory: bad argument '%s%s%s' (--help lists them)\n%s", flag.c_str(), value ? " " : "",
-                         value ? value : "", kUsage);
-            return 2;
-        }
-    }
+    unsigned long long vpls = 4096, clients = 1000, seconds = 15;
+    lw::bench::BenchFlags flags("net_memory",
+                                "net_memory: the lightwire-server's resident memory per connected client, and with a stalled and\n"
+                                "a lagging client while the lights move (read through its /metrics port).",
+                                "usage: net_memory [--scene NAME] [--vpls N] [--clients C] [--seconds S]\n",
+                                "  --scene NAME  a scene of the build's scenes folder (default atrium)\n"
+                                "  --vpls N      VPLs the server solves for (default 4096)\n"
+                                "  --clients C   clients for the per-client figure; 0 runs only the slow-client part (default 1000)\n"
+                                "  --seconds S   how long the slow clients are watched (default 15)\n");
+    flags.text("--scene", scene);
+    flags.number("--vpls", vpls, 1, 1u << 24);
+    flags.number("--clients", clients, 0, 100000);
+    flags.number("--seconds", seconds, 1, 3600);
+    if (const int rc = flags.parse(argc, argv); rc >= 0) return rc;
     const bool onlySlow = clients == 0;
     if (test::raiseDescriptorLimit() < clients + 64) {
-        std::fprintf(stderr, "net_memory: the descriptor limit is too low for %zu clients\n", clients);
+        std::fprintf(stderr, "net_memory: the descriptor limit is too low for %llu clients\n", clients);
         return 1;
     }
     if (!onlySlow)
