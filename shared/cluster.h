@@ -3,10 +3,10 @@
 // light assignment runs up front on the CPU into *all potential* clusters, so the grid is a function of
 // the camera and the viewport alone (no depth read-back). The frustum is split along view depth into
 // cascades; cascade c uses screen tiles 2^c times as wide as cascade 0's and, inside a cascade, depth
-// slices grow geometrically so that every cluster keeps its shape, about as deep as it is wide ("roughly
-// cube-shaped", Paper IV's exponential slicing, §4.1; ClusterConfig::sliceDepthScale). Farther cascades
-// are cheap: 4x fewer tiles and 2x fewer slices per unit of log-depth, which keeps the total cluster
-// count small.
+// slices grow geometrically so that every cluster keeps its shape: ClusterConfig::sliceDepthScale times
+// as deep as it is wide (1: Paper IV's cube-shaped exponential slicing, §4.1). Farther cascades are
+// cheap: 4x fewer tiles and 2x fewer slices per unit of log-depth, which keeps the total cluster count
+// small.
 //
 // Plain CPU code, no GL. The fragment shader (client/shaders/clustered.frag) computes the same cluster
 // index from gl_FragCoord and view depth with the same formulas; keep the two in step.
@@ -36,23 +36,23 @@ inline constexpr size_t kClusterSimdPad = 8;
 // and cornell's views with 4,096) against the CPU assignment of 10k lights at 1080p on one core
 // (bench/clustering/grid_sweep.py, README "Clustered shading on ES 3.0"). They evaluate 0.97x the lighting
 // computations of the previous grid (8 rows, 3 cascades, weight 0.5, slab 8, cube clusters) on atrium and
-// 1.06x on fog and cornell, for 0.55x its assignment time (129k light-cluster pairs instead of 325k).
+// 1.06x on fog and cornell, for 0.54x its assignment time (129k light-cluster pairs instead of 325k).
 struct ClusterConfig {
     // Rows of screen tiles in cascade 0. Tiles are sized from the viewport height (tile px =
     // ceil(height / tilesY)), so the grid covers the same view angles at every resolution: the cluster
     // structure, its memory and the lighting computations per pixel do not change with resolution.
     int tilesY = 6;
     int cascadeCount = 2;  // 1..kMaxCascades
-    // Depths below near * nearSlabFactor form one slab of cascade-0 tiles: cube-shaped clusters there
-    // would be centimetres deep (dozens of slices, each cut by most lights near the eye) for a region
-    // that rarely holds any surface (32: the first 1.6 m at a 5 cm near plane). 1 turns the slab off.
+    // Depths below near * nearSlabFactor form one slab of cascade-0 tiles: sliced, the clusters there
+    // would be thin (1.5 cm deep at a 5 cm near plane) and each cut by most lights near the eye, for a
+    // region that rarely holds any surface (32: the first 1.6 m at that near plane). 1 turns the slab off.
     float nearSlabFactor = 32.0f;
     // Cascade c spans `cascadeLogWeight`^c of cascade 0's log-depth range: below 1 gives the finest
     // tiles to the depths where a scene's detail is and the coarse ones to the far remainder.
     float cascadeLogWeight = 0.3f;
     // A slice is this many times as deep (relative to its depth) as a tile is wide at that depth: 1 makes
-    // clusters cube-shaped (Paper IV's exponential slicing, §4.1); deeper slices cut fewer lights into
-    // more clusters, for a little more light per cluster.
+    // clusters cube-shaped (Paper IV's exponential slicing, §4.1); with deeper slices each light crosses
+    // fewer clusters, and each cluster holds a few more lights.
     float sliceDepthScale = 1.6f;
 };
 

@@ -144,8 +144,8 @@ private:
     std::vector<Worker> workers_;
     // Pass 2 writes each cluster's lights through its cursor, and with light order first the cursors of every
     // cluster are live at once: 894 clusters at 1080p (thousands on finer grids), one index cache line each,
-    // more than the L1 cache holds. So pass 1 files its runs by bucket of about kBucketClusters consecutive clusters, and pass 2
-    // takes one bucket at a time, its lines staying in L1. A bucket holds whole tile rows (no run crosses
+    // more than the L1 cache holds. So pass 1 files its runs by bucket of about kBucketClusters consecutive
+    // clusters, and pass 2 takes one bucket at a time, its lines staying in L1. A bucket holds whole tile rows (no run crosses
     // one), so each cluster's lights stay in light order. With threads, pass 2 splits the buckets among
     // them: at least four buckets per thread (down to one tile row each) keep the split even.
     static constexpr uint32_t kBucketClusters = 256;

@@ -92,8 +92,10 @@ int main(int argc, char** argv) {
     app.add_option("--width", width)->capture_default_str();
     app.add_option("--height", height)->capture_default_str();
     app.add_option("--frames", frames, "--frame-time: frames to time")->capture_default_str();
-    app.add_option("--cluster-tiles", tilesY, "rows of tiles in the nearest cascade (default: ClusterConfig's)")->check(CLI::Range(1, 4096));
-    app.add_option("--cascades", config.cascadeCount, "cluster cascades after the near slab")->check(CLI::Range(1, kMaxCascades - 1))->capture_default_str();
+    app.add_option("--cluster-tiles", tilesY, "rows of tiles in the nearest cascade (default: ClusterConfig's)")
+        ->check(CLI::Range(1, 4096));
+    app.add_option("--cascades", config.cascadeCount, "cluster cascades after the near slab")
+        ->check(CLI::Range(1, kMaxCascades - 1))->capture_default_str();
     app.add_option("--cascade-weight", config.cascadeLogWeight, "cascade c spans weight^c of cascade 0's log-depth range")
         ->check(CLI::Range(0.05f, 20.0f))->capture_default_str();
     app.add_option("--near-slab", config.nearSlabFactor, "depths below near x this form one slab of cascade-0 tiles")

@@ -31,9 +31,8 @@ namespace lw::gl {
 
 enum class ShadingMode { Clustered, Tiled, Brute };
 
-// Tiled shading's default tile: the viewport height over this many rows (135 px at 1080p), the tile of
-// the clustered grid's nearest cascade before its defaults changed (shared/cluster.h), so that the tiled
-// baseline's figures stay comparable across grids.
+// Tiled shading's default tile: the viewport height over this many rows (135 px at 1080p), apart from the
+// clustered grid's settings (shared/cluster.h), so that the tiled baseline does not move with them.
 inline constexpr int kTiledTileRows = 8;
 const char* toString(ShadingMode mode);
 bool parseShadingMode(const std::string& text, ShadingMode& mode);
