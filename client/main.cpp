@@ -18,6 +18,7 @@
 #include "client/gl/glfw_window.h"
 #include "client/gl/render_target.h"
 #include "client/net/net_client.h"
+#include "shared/cluster.h"
 #include "shared/cluster_heatmap.h"
 #include "shared/image.h"
 #include "shared/log.h"
@@ -503,7 +504,7 @@ int main(int argc, char** argv) {
     app.add_option("--heatmap-max", opt.heatmapMax, "lights per pixel drawn red in the heat map (default: the frame's maximum)");
     app.add_option("--camera-path", opt.cameraPath, "headless: render --frames frames along this camera path of the scene's sidecar; "
                    "--out (and --linear-out) then name directories");
-    app.add_option("--cluster-tiles", opt.tilesY, "rows of screen tiles in the nearest cluster cascade (default 8)")->check(CLI::Range(1, 4096));
+    app.add_option("--cluster-tiles", opt.tilesY, fmt::format("rows of screen tiles in the nearest cluster cascade (default {})", lw::ClusterConfig{}.tilesY))->check(CLI::Range(1, 4096));
     app.add_option("--assign-threads", opt.threads, "threads for the cluster light assignment (default: all cores)");
     try {
         app.parse(argc, argv);
