@@ -79,7 +79,12 @@ def main():
     for tool in ("cluster_lighting_table", "cluster_assign_bench"):
         if not os.access(a.build / tool, os.X_OK):
             sys.exit(f"grid_sweep: {a.build / tool} not found (build it: ninja -C {a.build} {tool})")
-    text = a.grids.read_text() if a.grids else GRIDS
+    if a.rounds < 1:
+        sys.exit("grid_sweep: --rounds must be at least 1")
+    try:
+        text = a.grids.read_text() if a.grids else GRIDS
+    except OSError as e:
+        sys.exit(f"grid_sweep: cannot read {a.grids}: {e.strerror}")
     grids = list(dict.fromkeys(tuple(l.split()) for l in text.splitlines() if l.strip() and not l.startswith("#")))
     for g in grids:
         if len(g) != 5:
