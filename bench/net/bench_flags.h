@@ -12,7 +12,7 @@ class BenchFlags {
 public:
     // --help prints `about` (what the tool does), `usage` (the synopsis) and `flags` (a line per flag).
     BenchFlags(const char* tool, const char* about, const char* usage, const char* flags)
-        : tool_(tool), about_(about), usage_(usage), flags_text_(flags) {}
+        : tool_(tool), about_(about), usage_(usage), flagLines_(flags) {}
 
     void text(const char* flag, std::string& out) { flags_.push_back({flag, &out, nullptr, 0, 0}); }
     void number(const char* flag, unsigned long long& out, unsigned long long lo, unsigned long long hi) {
@@ -24,7 +24,7 @@ public:
         for (int i = 1; i < argc; ++i) {
             const std::string flag = argv[i];
             if (flag == "-h" || flag == "--help") {
-                std::printf("%s\n\n%s\n%s", about_, usage_, flags_text_);
+                std::printf("%s\n\n%s\n%s", about_, usage_, flagLines_);
                 return 0;
             }
             const char* value = i + 1 < argc ? argv[++i] : nullptr;
@@ -63,7 +63,7 @@ private:
     const char* tool_;
     const char* about_;
     const char* usage_;
-    const char* flags_text_;
+    const char* flagLines_;
     std::vector<Flag> flags_;
 };
 
