@@ -823,17 +823,20 @@ LW_AVX2 inline void scatterRunsAvx2(const uint32_t* spans, size_t words, uint32_
         _mm256_storeu_si256(reinterpret_cast<v8::I*>(cursor), _mm256_sub_epi32(c, live));
         // Lane by lane with constant lane numbers, not through a stack copy and a loop: -O2 (the project's
         // build) keeps that loop rolled, its loads wait on the vector's store, and the assignment of 10k
-        // lights took 2.9 ms instead of 1.9.
+        // lights took 2.9 ms instead of 1.9. Two positions per 64-bit extract: half the shuffle-port work
+        // of one extract per lane, the split being plain integer shifts.
         const v8::I target = _mm256_blendv_epi8(spare, c, live);
         const __m128i lo = _mm256_castsi256_si128(target), hi = _mm256_extracti128_si256(target, 1);
-        indices[static_cast<uint32_t>(_mm_cvtsi128_si32(lo))] = light;
-        indices[static_cast<uint32_t>(_mm_extract_epi32(lo, 1))] = light;
-        indices[static_cast<uint32_t>(_mm_extract_epi32(lo, 2))] = light;
-        indices[static_cast<uint32_t>(_mm_extract_epi32(lo, 3))] = light;
-        indices[static_cast<uint32_t>(_mm_cvtsi128_si32(hi))] = light;
-        indices[static_cast<uint32_t>(_mm_extract_epi32(hi, 1))] = light;
-        indices[static_cast<uint32_t>(_mm_extract_epi32(hi, 2))] = light;
-        indices[static_cast<uint32_t>(_mm_extract_epi32(hi, 3))] = light;
+        const uint64_t p0 = static_cast<uint64_t>(_mm_cvtsi128_si64(lo)), p1 = static_cast<uint64_t>(_mm_extract_epi64(lo, 1));
+        const uint64_t p2 = static_cast<uint64_t>(_mm_cvtsi128_si64(hi)), p3 = static_cast<uint64_t>(_mm_extract_epi64(hi, 1));
+        indices[static_cast<uint32_t>(p0)] = light;
+        indices[static_cast<uint32_t>(p0 >> 32)] = light;
+        indices[static_cast<uint32_t>(p1)] = light;
+        indices[static_cast<uint32_t>(p1 >> 32)] = light;
+        indices[static_cast<uint32_t>(p2)] = light;
+        indices[static_cast<uint32_t>(p2 >> 32)] = light;
+        indices[static_cast<uint32_t>(p3)] = light;
+        indices[static_cast<uint32_t>(p3 >> 32)] = light;
         for (uint32_t k = 8; k < runLength; ++k) indices[cursor[k]++] = light;
     }
 }
