@@ -1,0 +1,118 @@
+#!/usr/bin/env bash
+# Every GPU figure that the ES 3.0 client, the GL 4.5 path and the media passes are measured by, in one
+# run, with a summary against their targets: parallel primitives beside CUB (Paper I, §2), the GL 4.5
+# clustered path with 1k … 1M lights (Paper IV, §4.1/§5.1), the ES 3.0 client's frame through EGL ES
+# (Paper V, §4.2), light volumes against ray marching at 1080p (Paper II, §3), the GPU tests at full size
+# (2^26 primitives) and the cluster assignment on all cores.
+#
+#   bench/gpu_figures.sh BIN_DIR OUT_DIR [--quick]
+#
+# BIN_DIR: a build folder (or a copy of its executables with scenes/ beside them). OUT_DIR gets one log per
+# step, media/ (the media evaluation's CSV and images) and summary.txt. --quick runs tiny sizes, to check
+# the script on any machine (llvmpipe included); its figures mean nothing. CUB's side runs where nvcc is
+# on PATH (CUDA_ARCH=sm_90 for an nvcc without -arch=native). Each step has a time limit; a step that
+# fails or times out is reported and the rest still run.
+set -uo pipefail
+usage() { echo "usage: $0 BIN_DIR OUT_DIR [--quick]" >&2; exit 2; }
+[ $# -ge 2 ] || usage
+bin=$(cd "$1" 2>/dev/null && pwd) || { echo "$0: no folder $1" >&2; exit 2; }
+out=$2
+quick=0
+[ "${3:-}" = "--quick" ] && quick=1
+[ $# -le 2 ] || [ $quick = 1 ] || usage
+here=$(cd "$(dirname "$0")" && pwd)
+for exe in gl45_primitives_bench clustered_bench lightwire-client lightwire-server lightwire-media-eval cluster_assign_bench; do
+  [ -x "$bin/$exe" ] || { echo "$0: $bin/$exe not found: build it first (./lightwire build)" >&2; exit 2; }
+done
+[ -f "$bin/scenes/atrium/atrium.gltf" ] && [ -f "$bin/scenes/fog/fog.gltf" ] ||
+  { echo "$0: $bin/scenes/ lacks atrium or fog (ninja -C BUILD lightwire-scenes)" >&2; exit 2; }
+mkdir -p "$out" && out=$(cd "$out" && pwd) || { echo "$0: cannot create $2" >&2; exit 2; }
+
+if [ $quick = 1 ]; then
+  logs=(16 17); lights=1000; width=160; height=90; frames=2; cubRuns=3; mapSize=256; mediaFrames=2
+else
+  logs=(22 28); lights=1000,10000,100000,1000000; width=1920; height=1080; frames=20; cubRuns=5; mapSize=1024; mediaFrames=20
+fi
+
+# step NAME SECONDS COMMAND...: runs COMMAND into OUT_DIR/NAME.txt, says how it ended.
+failed=()
+step() {
+  local name=$1 limit=$2; shift 2
+  local t0=$SECONDS
+  printf '== %-22s' "$name"
+  timeout "$limit" "$@" > "$out/$name.txt" 2>&1
+  local rc=$?
+  if [ $rc = 0 ]; then echo " done in $((SECONDS - t0)) s"; else
+    [ $rc = 124 ] && echo " timed out after $limit s" || echo " failed (exit $rc)"
+    failed+=("$name"); fi
+}
+
+{ nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader 2>/dev/null || echo "no nvidia-smi"; } > "$out/device.txt"
+nvccPid=
+if command -v nvcc >/dev/null; then
+  nvcc -O3 -std=c++17 -arch="${CUDA_ARCH:-native}" -o "$out/cub_primitives_bench" "$here/gl45/cub/cub_primitives_bench.cu" > "$out/nvcc.txt" 2>&1 &
+  nvccPid=$!
+fi
+step primitives 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5
+if [ -n "$nvccPid" ]; then
+  if wait "$nvccPid"; then step cub 40 "$out/cub_primitives_bench" "$cubRuns" "${logs[1]}" "${logs[0]}"
+  else echo "== cub: nvcc failed ($out/nvcc.txt)"; failed+=(cub); fi
+else echo "== cub: no nvcc on PATH, CUB's side not run"; fi
+step clustered 90 "$bin/clustered_bench" --scene "$bin/scenes/atrium/atrium.gltf" --width $width --height $height --lights $lights --frames 5
+step es3_frame 90 bash "$here/clustering/gpu_frame_time.sh" "$bin" $frames $width $height 6450
+step media 90 bash -c "cd '$bin' && ./lightwire-media-eval --scene scenes/fog/fog.gltf --width $width --height $height \
+  --shadow-map $mapSize --frames $mediaFrames --strata 8 --out '$out/media'"
+if [ $quick = 0 ]; then
+  [ -x "$bin/gl45_primitives_test" ] && step primitives_test 60 "$bin/gl45_primitives_test" --gtest_also_run_disabled_tests
+  [ -x "$bin/gl45_clustered_deferred_test" ] && step clustered_test 60 bash -c "cd '$bin' && ./gl45_clustered_deferred_test"
+  step assign 40 "$bin/cluster_assign_bench" --benchmark_filter='AssignThreads|Assign(One|All)Thread.*/0$' --benchmark_min_time=0.2
+fi
+
+# ---- summary: each figure beside its target ----
+summary() {
+  echo "device: $(head -1 "$out/device.txt"), $(nproc) cores"
+  grep -h -m1 '^context:' "$out/primitives.txt" 2>/dev/null
+  # Primitives at the largest size both ran: GL ms / CUB ms.
+  awk -v top="${logs[1]}" '
+    function row(line,   i, n, f, op) { n = split(line, f, " "); for (i = 1; i <= n; ++i) if (f[i] ~ /^2\^/) break;
+      if (i > n || f[i] != "2^" top) return ""; op = f[1]; for (j = 2; j < i; ++j) op = op " " f[j]; ms[FILENAME, op] = f[i + 2]; ops[op] = 1 }
+    { row($0) }
+    END { tgt["compact 50%"] = 1.25; tgt["exclusive scan"] = 1.25; tgt["sort keys u32"] = 2.0
+      for (op in tgt) { g = ms[ARGV[1], op]; c = ms[ARGV[2], op]
+        if (g == "") { printf "primitives %-15s 2^%s: not measured\n", op, top; continue }
+        if (c == "") printf "primitives %-15s 2^%s: %s ms (no CUB figure)   target <= %.2fx CUB\n", op, top, g, tgt[op]
+        else printf "primitives %-15s 2^%s: %s ms, CUB %s ms = %.2fx   target <= %.2fx %s\n", op, top, g, c, g / c, tgt[op], (g / c <= tgt[op] ? "met" : "MISSED") } }
+  ' "$out/primitives.txt" "$([ -f "$out/cub.txt" ] && echo "$out/cub.txt" || echo /dev/null)" 2>/dev/null
+  # GL 4.5 clustered: the header names the columns; the last five are MiB.
+  awk '
+    /bvh\+asg/ && !p { for (i = 1; i <= NF; ++i) if ($i == "bvh+asg") p = i; next }
+    p && $2 == "clustered" && $1 ~ /^[0-9]+$/ { n = NF
+      printf "GL 4.5 clustered deferred, %7d lights: BVH build + assignment %s ms, frame %s ms (GPU), %s lights per sample (exact %s), memory %.1f MiB\n",
+        $1, $p, $(p + 1), $(p + 8), $(p + 9), $(n - 4) + $(n - 3) + $(n - 2) + $(n - 1) + $n
+      if ($1 == 1000000) printf "  target: 1M lights assigned in <= 2 ms: %s\n", ($p <= 2 ? "met" : "MISSED")
+      if ($1 == 100000) printf "  target: full frame with 100k lights <= 4 ms: %s\n", ($(p + 1) <= 4 ? "met" : "MISSED") }
+  ' "$out/clustered.txt" 2>/dev/null
+  # ES 3.0 client (one line per shading mode).
+  awk '$1 ~ /^(clustered|tiled|brute)$/ && $4 == "ms" { printf "ES 3.0 client, %s, %s lights: %s ms median GPU frame (wall %s ms)\n", $1, $2, $3, $9 }' \
+    "$out/es3_frame.txt" 2>/dev/null
+  # Light volumes against ray marching at equal time (log-log interpolation of ray marching's error).
+  awk -F, -v map="$mapSize" '
+    NR == 1 { for (i = 1; i <= NF; ++i) col[$i] = i; next }
+    { m = $(col["method"]); t = $(col["ms"]); e = $(col["rel_l1"]) }
+    m == "lightvolume" { lt = t; le = e }
+    m == "raymarch" { n++; rt[n] = t; re[n] = e; rs[n] = $(col["steps"]) }
+    END { if (lt == "") { print "light volume: not measured"; exit }
+      printf "light volume (shadow map %s): %.3f ms, rel. L1 %.4f   target <= 1 ms: %s\n", map, lt, le, (lt <= 1 ? "met" : "MISSED")
+      for (i = 1; i < n; ++i) for (j = i + 1; j <= n; ++j) if (rt[j] < rt[i]) { x = rt[i]; rt[i] = rt[j]; rt[j] = x; x = re[i]; re[i] = re[j]; re[j] = x }
+      for (i = 1; i < n; ++i) if (rt[i] <= lt && lt <= rt[i + 1] && rt[i] > 0 && rt[i + 1] > rt[i]) {
+        w = (log(lt) - log(rt[i])) / (log(rt[i + 1]) - log(rt[i])); eq = exp(log(re[i]) + w * (log(re[i + 1]) - log(re[i])))
+        printf "  ray marching at equal time: rel. L1 %.4f, %.1fx the light volume'"'"'s   target >= 4x: %s\n", eq, eq / le, (eq / le >= 4 ? "met" : "MISSED"); exit }
+      printf "  equal time: the light volume'"'"'s %.3f ms lies outside the ray-marching sweep (%.3f ... %.3f ms)\n", lt, rt[1], rt[n] }
+  ' <(sed 's/"[^"]*"/device/g' "$out/media/media_eval.csv" 2>/dev/null)
+  for t in primitives_test clustered_test; do
+    [ -f "$out/$t.txt" ] && echo "$t: $(grep -E '^\[  (PASSED|FAILED)  \]' "$out/$t.txt" | tr '\n' ' ')"
+  done
+  [ -f "$out/assign.txt" ] && grep '^BM_Assign' "$out/assign.txt" | awk '{ printf "CPU assignment %s: %s %s\n", $1, $2, $3 }'
+  [ ${#failed[@]} = 0 ] || echo "steps that failed or timed out: ${failed[*]} (logs in $out)"
+}
+summary | tee "$out/summary.txt"
