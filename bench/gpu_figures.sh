@@ -11,7 +11,8 @@
 # step, media/ (the media evaluation's CSV and images) and summary.txt. --quick runs tiny sizes, to check
 # the script on any machine (llvmpipe included); its figures mean nothing. CUB's side runs where nvcc is
 # on PATH (CUDA_ARCH=sm_90 for an nvcc without -arch=native). Each step has a time limit; a step that
-# fails or times out is reported and the rest still run.
+# fails or times out is reported, the rest still run, and the script exits with 1.
+# tests/integration/gpu_figures_quick_test.sh runs --quick in CI and checks the summary's lines.
 set -uo pipefail
 usage() { echo "usage: $0 BIN_DIR OUT_DIR [--quick]" >&2; exit 2; }
 [ $# -ge 2 ] || usage
@@ -116,3 +117,4 @@ summary() {
   [ ${#failed[@]} = 0 ] || echo "steps that failed or timed out: ${failed[*]} (logs in $out)"
 }
 summary | tee "$out/summary.txt"
+[ ${#failed[@]} = 0 ]  # exit status: 1 when a step failed or timed out

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# bench/gpu_figures.sh --quick on this machine's GL (llvmpipe in CI): every step runs, and the summary
+# still finds each figure in its tool's output (a changed table format would otherwise only show on the
+# GPU machine, as a summary with lines missing).
+#   gpu_figures_quick_test.sh SOURCE_DIR BUILD_DIR WORK_DIR
+set -u
+src=$1 build=$2 work=$3
+rm -rf "$work"
+bash "$src/bench/gpu_figures.sh" "$build" "$work" --quick || { echo "FAIL: bench/gpu_figures.sh --quick exited with $?"; exit 1; }
+status=0
+expect() {
+  grep -qE "$1" "$work/summary.txt" || { echo "FAIL: the summary has no line matching '$1'"; status=1; }
+}
+expect '^primitives compact 50% +2\^17: [0-9.]+ ms'
+expect '^primitives exclusive scan +2\^17: [0-9.]+ ms'
+expect '^primitives sort keys u32 +2\^17: [0-9.]+ ms'
+expect '^GL 4.5 clustered deferred, +1000 lights: BVH build \+ assignment [0-9.]+ ms, frame [0-9.]+ ms \(GPU\), [0-9.]+ lights per sample \(exact [0-9.]+\), memory [0-9.]+ MiB'
+for mode in clustered tiled brute; do expect "^ES 3.0 client, $mode, [0-9]+ lights: [0-9.]+ ms median GPU frame"; done
+expect '^light volume \(shadow map 256\): [0-9.]+ ms, rel. L1 [0-9.]+'
+expect '^  (ray marching at equal time|equal time: )'
+[ $status = 0 ] && echo "summary complete"
+exit $status
