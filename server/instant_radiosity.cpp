@@ -11,6 +11,7 @@
 #include <tbb/parallel_for.h>
 
 #include "server/low_discrepancy.h"
+#include "server/orthonormal_basis.h"
 
 namespace lw {
 namespace {
@@ -21,18 +22,9 @@ constexpr uint32_t kMinPathsForParallel = 2048;
 
 float meanChannel(const glm::vec3& c) { return (c.r + c.g + c.b) / 3.0f; }
 
-// Any orthonormal basis around unit `n` (Duff et al. 2017, branchless).
-void basis(const glm::vec3& n, glm::vec3& t, glm::vec3& b) {
-    const float sign = std::copysign(1.0f, n.z);
-    const float a = -1.0f / (sign + n.z);
-    const float bb = n.x * n.y * a;
-    t = glm::vec3(1.0f + sign * n.x * n.x * a, sign * bb, -sign * n.x);
-    b = glm::vec3(bb, sign + n.y * n.y * a, -n.y);
-}
-
 glm::vec3 aroundAxis(const glm::vec3& axis, float cosTheta, float phi) {
     glm::vec3 t, b;
-    basis(axis, t, b);
+    orthonormalBasis(axis, t, b);
     const float sinTheta = std::sqrt(std::max(0.0f, 1.0f - cosTheta * cosTheta));
     return glm::normalize(t * (sinTheta * std::cos(phi)) + b * (sinTheta * std::sin(phi)) + axis * cosTheta);
 }
@@ -59,7 +51,7 @@ struct Footprint {
 
 Footprint footprint(const Light& light, const Bounds& bounds) {
     Footprint f;
-    basis(light.direction, f.t, f.b);
+    orthonormalBasis(light.direction, f.t, f.b);
     const glm::vec3 c = bounds.center();
     float minT = 0.0f, maxT = 0.0f, minB = 0.0f, maxB = 0.0f;
     for (int i = 0; i < 8; ++i) {

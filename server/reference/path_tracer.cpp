@@ -8,6 +8,7 @@
 #include <tbb/parallel_for.h>
 
 #include "server/low_discrepancy.h"
+#include "server/orthonormal_basis.h"
 
 namespace lw::reference {
 
@@ -23,19 +24,11 @@ float maxChannel(const glm::vec3& c) { return std::max({c.r, c.g, c.b}); }
 float meanChannel(const glm::vec3& c) { return (c.r + c.g + c.b) / 3.0f; }
 bool finite(const glm::vec3& c) { return std::isfinite(c.r) && std::isfinite(c.g) && std::isfinite(c.b); }
 
-void basis(const glm::vec3& n, glm::vec3& t, glm::vec3& b) {
-    const float sign = std::copysign(1.0f, n.z);
-    const float a = -1.0f / (sign + n.z);
-    const float bb = n.x * n.y * a;
-    t = glm::vec3(1.0f + sign * n.x * n.x * a, sign * bb, -sign * n.x);
-    b = glm::vec3(bb, sign + n.y * n.y * a, -n.y);
-}
-
 // Cosine-weighted direction around unit `n` (Malley's method): pdf = cos(theta) / pi, which the
 // diffuse BRDF albedo/pi times cos(theta) cancels to a path weight of `albedo`.
 glm::vec3 cosineSample(const glm::vec3& n, float u1, float u2) {
     glm::vec3 t, b;
-    basis(n, t, b);
+    orthonormalBasis(n, t, b);
     const float r = std::sqrt(u1);
     const float phi = 2.0f * kPi * u2;
     const float z = std::sqrt(std::max(0.0f, 1.0f - u1));
