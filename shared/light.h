@@ -45,6 +45,12 @@ inline float distanceFalloff(float distance, float rangeMeters, float minDistanc
     return window * window / (d * d);
 }
 
+// The `minDistance` every renderer gives distanceFalloff, as a fraction of the scene's diagonal (scene-
+// relative, so 1e-3 m and 1e4 m scenes alike): VPLs at 1 % (their bias is what the reference comparison
+// measures), primary lights at 1e-4 (effectively exact everywhere but at a light).
+inline constexpr float kVplMinDistanceFraction = 0.01f;
+inline constexpr float kPrimaryMinDistanceFraction = 1e-4f;
+
 // Smooth spot cone: 0 outside cosOuter, 1 inside cosInner (glTF KHR_lights_punctual's curve).
 inline float spotFalloff(float cosAngle, float cosInner, float cosOuter) {
     const float t = glm::clamp((cosAngle - cosOuter) / glm::max(cosInner - cosOuter, 1e-4f), 0.0f, 1.0f);

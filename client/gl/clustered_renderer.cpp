@@ -101,9 +101,8 @@ std::unique_ptr<ClusteredRenderer> ClusteredRenderer::create(const Scene& scene,
     r->ud_.invLogRange = glGetUniformLocation(p, "uInvLogRange");
 
     r->mesh_ = SceneMesh::upload(scene);
-    // The same 1/d^2 clamps as ForwardRenderer, so every mode shades the same light model.
-    r->primaryMinDistance_ = 1e-4f * scene.bounds.diagonal();
-    r->vplMinDistance_ = 0.01f * scene.bounds.diagonal();
+    r->primaryMinDistance_ = kPrimaryMinDistanceFraction * scene.bounds.diagonal();
+    r->vplMinDistance_ = kVplMinDistanceFraction * scene.bounds.diagonal();
     GLint maxSize = 2048;
     glGetIntegerv(GL_MAX_TEXTURE_SIZE, &maxSize);
     // ES 3.0 guarantees GL_MAX_TEXTURE_SIZE >= 2048: 512 lights a row, so >= 1,048,576 lights.

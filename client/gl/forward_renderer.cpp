@@ -20,10 +20,8 @@ std::unique_ptr<ForwardRenderer> ForwardRenderer::create(const Scene& scene, std
     r->u_.displayOutput = glGetUniformLocation(p, "uDisplayOutput");
 
     r->mesh_ = SceneMesh::upload(scene);
-    // Scene-relative clamps of the 1/d^2 singularity: VPLs at 1 % of the scene's size (their bias is
-    // what the reference comparison measures), primary lights at 1e-4 (effectively exact).
-    r->primaryMinDistance_ = 1e-4f * scene.bounds.diagonal();
-    r->vplMinDistance_ = 0.01f * scene.bounds.diagonal();
+    r->primaryMinDistance_ = kPrimaryMinDistanceFraction * scene.bounds.diagonal();
+    r->vplMinDistance_ = kVplMinDistanceFraction * scene.bounds.diagonal();
     r->lights_.upload({}, r->primaryMinDistance_, r->vplMinDistance_);
     return r;
 }

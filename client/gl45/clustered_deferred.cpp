@@ -274,9 +274,8 @@ std::unique_ptr<ClusteredDeferredRenderer> ClusteredDeferredRenderer::create(con
     for (InfoCopy& c : r->infoCopies_) c.buffer = createBuffer(kInfoWords * 4, true);
     r->listCapacity_ = size_t(std::max(config.initialListPairs, 1u)) * 4;
     r->lists_ = createBuffer(r->listCapacity_);
-    // The same 1/d^2 clamps as the ES renderers (client/gl/forward_renderer.cpp), so images compare.
-    r->primaryMinDistance_ = 1e-4f * scene.bounds.diagonal();
-    r->vplMinDistance_ = 0.01f * scene.bounds.diagonal();
+    r->primaryMinDistance_ = kPrimaryMinDistanceFraction * scene.bounds.diagonal();
+    r->vplMinDistance_ = kVplMinDistanceFraction * scene.bounds.diagonal();
     r->sceneBox_ = createBuffer(6 * sizeof(uint32_t));
     r->setLights({});
     return r;

@@ -34,9 +34,8 @@ struct RenderSettings {
     bool showEmission = true;  // emission of surfaces seen by the camera (the client draws none)
     bool pixelCenters = false;  // one ray through each pixel centre, as the rasteriser samples
     uint32_t rouletteAfter = 3;  // bounces before Russian roulette starts
-    // The 1/d^2 clamp of primary lights, as a fraction of the scene diagonal: the client's value
-    // (client/gl/forward_renderer.cpp), small enough to be exact everywhere but at a light.
-    float primaryMinDistanceFraction = 1e-4f;
+    // The 1/d^2 clamp of primary lights, as a fraction of the scene diagonal: the clients' value.
+    float primaryMinDistanceFraction = kPrimaryMinDistanceFraction;
     uint64_t seed = 1;
 };
 

@@ -24,7 +24,7 @@ struct Options {
     uint32_t vpls = 1024;
     uint32_t bounces = 1;
     float rangeThreshold = 0.05f;
-    std::vector<float> minDistances{0.01f};
+    std::vector<float> minDistances{lw::kVplMinDistanceFraction};
     int width = 256;
     int height = 192;
     std::string out = "gather";
