@@ -61,6 +61,9 @@ if [ -n "$nvccPid" ]; then
 else echo "== cub: no nvcc on PATH, CUB's side not run"; fi
 step clustered 90 "$bin/clustered_bench" --scene "$bin/scenes/atrium/atrium.gltf" --width $width --height $height --lights $lights --frames 5
 step es3_frame 90 bash "$here/clustering/gpu_frame_time.sh" "$bin" $frames $width $height 6450
+# The grid beside the default on the front of bench/clustering/grid_sweep.py (cube slices: fewer lighting
+# computations, more assignment time); the GPU's frame time decides between them.
+MODES=clustered CLIENT_FLAGS="--slice-depth 1" step es3_frame_cube_slices 90 bash "$here/clustering/gpu_frame_time.sh" "$bin" $frames $width $height 6450
 step media 90 bash -c "cd '$bin' && ./lightwire-media-eval --scene scenes/fog/fog.gltf --width $width --height $height \
   --shadow-map $mapSize --frames $mediaFrames --strata 8 --out '$out/media'"
 if [ $quick = 0 ]; then
@@ -96,6 +99,8 @@ summary() {
   # ES 3.0 client (one line per shading mode).
   awk '$1 ~ /^(clustered|tiled|brute)$/ && $4 == "ms" { printf "ES 3.0 client, %s, %s lights: %s ms median GPU frame (wall %s ms)\n", $1, $2, $3, $9 }' \
     "$out/es3_frame.txt" 2>/dev/null
+  awk '$1 == "clustered" && $4 == "ms" { printf "ES 3.0 client, clustered, --slice-depth 1 (cube slices): %s ms median GPU frame (wall %s ms)\n", $3, $9 }' \
+    "$out/es3_frame_cube_slices.txt" 2>/dev/null
   # Light volumes against ray marching at equal time (log-log interpolation of ray marching's error).
   awk -F, -v map="$mapSize" '
     NR == 1 { for (i = 1; i <= NF; ++i) col[$i] = i; next }

@@ -11,6 +11,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include "client/cluster_grid_flags.h"
 #include "client/gl/egl_context.h"
 #include "client/gl/clustered_overlay.h"
 #include "client/gl/clustered_renderer.h"
@@ -53,7 +54,7 @@ struct Options {
     bool heatmap = false;
     float heatmapMax = 0.0f;  // 0: auto
     std::string cameraPath;
-    int tilesY = 0;      // 0: ClusterConfig default
+    lw::ClusterConfig grid;  // the cluster grid (--cluster-tiles, --cascades, ...)
     unsigned threads = 0;  // assignment threads, 0: all cores
 };
 
@@ -142,9 +143,7 @@ int runHeadless(const Options& opt, const lw::Scene& scene, LightSource& src, fl
     }
     gl::ShadingMode mode = gl::ShadingMode::Clustered;
     gl::parseShadingMode(opt.shading, mode);
-    ClusterConfig clusterConfig;
-    if (opt.tilesY > 0) clusterConfig.tilesY = opt.tilesY;
-    auto renderer = gl::ClusteredRenderer::create(scene, error, clusterConfig);
+    auto renderer = gl::ClusteredRenderer::create(scene, error, opt.grid);
     if (!renderer) {
         log::error("{}", error);
         return 1;
@@ -329,9 +328,7 @@ int runWindow(const Options& opt, const lw::Scene& scene, LightSource& src, floa
         log::error("{}", error);
         return 1;
     }
-    ClusterConfig clusterConfig;
-    if (opt.tilesY > 0) clusterConfig.tilesY = opt.tilesY;
-    auto renderer = gl::ClusteredRenderer::create(scene, error, clusterConfig);
+    auto renderer = gl::ClusteredRenderer::create(scene, error, opt.grid);
     if (!renderer) {
         log::error("{}", error);
         return 1;
@@ -504,7 +501,7 @@ int main(int argc, char** argv) {
     app.add_option("--heatmap-max", opt.heatmapMax, "lights per pixel drawn red in the heat map (default: the frame's maximum)");
     app.add_option("--camera-path", opt.cameraPath, "headless: render --frames frames along this camera path of the scene's sidecar; "
                    "--out (and --linear-out) then name directories");
-    app.add_option("--cluster-tiles", opt.tilesY, fmt::format("rows of screen tiles in the nearest cluster cascade (default {})", lw::ClusterConfig{}.tilesY))->check(CLI::Range(1, 4096));
+    lw::addClusterGridFlags(app, opt.grid);
     app.add_option("--assign-threads", opt.threads, "threads for the cluster light assignment (default: all cores)");
     try {
         app.parse(argc, argv);

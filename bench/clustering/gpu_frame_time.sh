@@ -5,6 +5,8 @@
 #
 #   bench/clustering/gpu_frame_time.sh BUILD_DIR [FRAMES=60] [WIDTH=1920] [HEIGHT=1080] [VPLS=4096]
 #
+# Environment: MODES (default "clustered tiled brute") picks the shading modes; CLIENT_FLAGS adds flags to
+# every client run, e.g. another cluster grid: CLIENT_FLAGS="--cascades 3 --slice-depth 1" MODES=clustered.
 # Starts lightwire-server --scene atrium --vpls VPLS on a free port, then per shading mode runs
 #   lightwire-client --headless --scene atrium --server 127.0.0.1:PORT --require-server
 #                    --width W --height H --frames N --shading MODE
@@ -38,12 +40,13 @@ done
 [ -s "$work/port" ] || { echo "$0: lightwire-server did not report a port in 300 s" >&2; exit 1; }
 port=$(cat "$work/port")
 
-echo "atrium, ${width}x${height}, $frames frames per mode, server --vpls $vpls on port $port"
+echo "atrium, ${width}x${height}, $frames frames per mode, server --vpls $vpls on port $port${CLIENT_FLAGS:+, client $CLIENT_FLAGS}"
 printf '%-10s %8s %12s %12s %12s %12s  %s\n' mode lights "gpu median" "gpu mean" "gpu min" "wall median" "gpu time from"
-for mode in clustered tiled brute; do
+read -r -a extra <<< "${CLIENT_FLAGS:-}"
+for mode in ${MODES:-clustered tiled brute}; do
   log="$work/$mode.txt"
   if ! "$build/lightwire-client" --headless --scene atrium --server "127.0.0.1:$port" --require-server --wait 300 \
-      --width "$width" --height "$height" --frames "$frames" --shading "$mode" --out "$work/$mode.png" > "$log" 2>&1; then
+      --width "$width" --height "$height" --frames "$frames" --shading "$mode" --out "$work/$mode.png" ${extra[@]+"${extra[@]}"} > "$log" 2>&1; then
     echo "$0: lightwire-client --shading $mode failed:" >&2; cat "$log" >&2; exit 1
   fi
   gpu=$(grep '^gpu:' "$log")

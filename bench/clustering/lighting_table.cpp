@@ -23,6 +23,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include "client/cluster_grid_flags.h"
 #include "client/gl/clustered_renderer.h"
 #include "client/gl/egl_context.h"
 #include "client/gl/render_target.h"
@@ -79,7 +80,7 @@ double mib(size_t b) { return static_cast<double>(b) / (1024.0 * 1024.0); }
 int main(int argc, char** argv) {
     log::setTag("cluster_lighting_table");
     std::string sceneName = "atrium", pathName = "flythrough", heatmaps;
-    int views = 5, width = 320, height = 180, frames = 30, tilesY = 0, tilePx = 0;
+    int views = 5, width = 320, height = 180, frames = 30, tilePx = 0;
     float heatmapMax = 64.0f;
     size_t lightCount = 4096;
     bool memory = false, frameTime = false, clusteredOnly = false;
@@ -92,16 +93,7 @@ int main(int argc, char** argv) {
     app.add_option("--width", width)->capture_default_str();
     app.add_option("--height", height)->capture_default_str();
     app.add_option("--frames", frames, "--frame-time: frames to time")->capture_default_str();
-    app.add_option("--cluster-tiles", tilesY, "rows of tiles in the nearest cascade (default: ClusterConfig's)")
-        ->check(CLI::Range(1, 4096));
-    app.add_option("--cascades", config.cascadeCount, "cluster cascades after the near slab")
-        ->check(CLI::Range(1, kMaxCascades - 1))->capture_default_str();
-    app.add_option("--cascade-weight", config.cascadeLogWeight, "cascade c spans weight^c of cascade 0's log-depth range")
-        ->check(CLI::Range(0.05f, 20.0f))->capture_default_str();
-    app.add_option("--near-slab", config.nearSlabFactor, "depths below near x this form one slab of cascade-0 tiles")
-        ->check(CLI::Range(1.0f, 1e4f))->capture_default_str();
-    app.add_option("--slice-depth", config.sliceDepthScale, "slice depth over tile width (1: cube-shaped clusters)")
-        ->check(CLI::Range(0.05f, 100.0f))->capture_default_str();
+    addClusterGridFlags(app, config);
     app.add_option("--tile-px", tilePx, "tiled shading's tile size (default: the viewport height / 8)")->check(CLI::Range(1, 4096));
     app.add_flag("--clustered-only", clusteredOnly, "lighting computations of clustered shading alone (no tiled, brute or exact)");
     app.add_option("--heatmaps", heatmaps, "directory for heat-map PNGs (lights evaluated per pixel)");
@@ -126,7 +118,6 @@ int main(int argc, char** argv) {
     const std::vector<Light> lights = surfaceVpls(scene, lightCount, 1);
     std::printf("context: %s\nscene:   %s, %zu lights (%zu VPLs on its surfaces + %zu primary), %dx%d\n", context->description().c_str(),
                 scene.sourcePath.string().c_str(), lights.size(), lightCount, scene.lights.size(), width, height);
-    if (tilesY > 0) config.tilesY = tilesY;
 
     if (memory) {
         // The structures exactly as the renderer builds them for one frame of the default view.
