@@ -28,6 +28,38 @@ ClusterView sanitized(ClusterView v) {
     return v;
 }
 
+// The cascades of a grid with cascade-0 tiles of tilePx0 pixels (ClusterGrid::build).
+std::vector<Cascade> cascadesFor(const ClusterConfig& config, const ClusterView& v, float tanHalfY, int tilePx0) {
+    std::vector<Cascade> cascades;
+    float begin = v.nearMeters;
+    const float slabEnd = std::min(v.nearMeters * std::max(1.0f, config.nearSlabFactor), v.farMeters);
+    const bool slab = slabEnd > v.nearMeters * 1.0001f && slabEnd < v.farMeters;
+    const int count = std::clamp(config.cascadeCount, 1, kMaxCascades - (slab ? 1 : 0));
+    if (slab) {
+        cascades.push_back(makeCascade(begin, slabEnd, 1, tilePx0, v));
+        begin = slabEnd;
+    }
+    // Cascade c gets weight^c of the log-depth range [begin, far].
+    const float weight = std::clamp(config.cascadeLogWeight, 0.05f, 20.0f);
+    float weightSum = 0.0f;
+    for (int c = 0; c < count; ++c) weightSum += std::pow(weight, static_cast<float>(c));
+    const float cascadesBegin = begin;
+    const float logRange = std::log(v.farMeters / begin);
+    float logDone = 0.0f;
+    for (int c = 0; c < count; ++c) {
+        const int tilePx = tilePx0 << c;
+        logDone += logRange * std::pow(weight, static_cast<float>(c)) / weightSum;
+        const float end = c + 1 == count ? v.farMeters : cascadesBegin * std::exp(logDone);
+        // A slice is sliceDepthScale times as deep (relative to its depth) as a tile is wide at that depth.
+        const float tileWidthPerDepth = 2.0f * tanHalfY * static_cast<float>(tilePx) / static_cast<float>(v.height);
+        const float sliceDepthPerDepth = tileWidthPerDepth * std::clamp(config.sliceDepthScale, 0.05f, 100.0f);
+        const double slices = std::ceil(std::log(end / begin) / std::log1p(sliceDepthPerDepth) - 1e-3);
+        cascades.push_back(makeCascade(begin, end, static_cast<int>(std::min(slices, 1e8)), tilePx, v));
+        begin = end;
+    }
+    return cascades;
+}
+
 }  // namespace
 
 ClusterGrid ClusterGrid::build(const ClusterConfig& config, const ClusterView& viewIn) {
@@ -36,33 +68,14 @@ ClusterGrid ClusterGrid::build(const ClusterConfig& config, const ClusterView& v
     const ClusterView& v = g.view_;
     g.tanHalfY_ = std::tan(0.5f * v.yfovRadians);
     g.tanHalfX_ = g.tanHalfY_ * static_cast<float>(v.width) / static_cast<float>(v.height);
-
-    const int tilePx0 = std::max(1, (v.height + std::max(1, config.tilesY) - 1) / std::max(1, config.tilesY));
-    float begin = v.nearMeters;
-    const float slabEnd = std::min(v.nearMeters * std::max(1.0f, config.nearSlabFactor), v.farMeters);
-    const bool slab = slabEnd > v.nearMeters * 1.0001f && slabEnd < v.farMeters;
-    int cascades = std::clamp(config.cascadeCount, 1, kMaxCascades - (slab ? 1 : 0));
-    if (slab) {
-        g.cascades_.push_back(makeCascade(begin, slabEnd, 1, tilePx0, v));
-        begin = slabEnd;
-    }
-    // Cascade c gets weight^c of the log-depth range [begin, far].
-    const float weight = std::clamp(config.cascadeLogWeight, 0.05f, 20.0f);
-    float weightSum = 0.0f;
-    for (int c = 0; c < cascades; ++c) weightSum += std::pow(weight, static_cast<float>(c));
-    const float cascadesBegin = begin;
-    const float logRange = std::log(v.farMeters / begin);
-    float logDone = 0.0f;
-    for (int c = 0; c < cascades; ++c) {
-        const int tilePx = tilePx0 << c;
-        logDone += logRange * std::pow(weight, static_cast<float>(c)) / weightSum;
-        const float end = c + 1 == cascades ? v.farMeters : cascadesBegin * std::exp(logDone);
-        // A slice is sliceDepthScale times as deep (relative to its depth) as a tile is wide at that depth.
-        const float tileWidthPerDepth = 2.0f * g.tanHalfY_ * static_cast<float>(tilePx) / static_cast<float>(v.height);
-        const float sliceDepthPerDepth = tileWidthPerDepth * std::clamp(config.sliceDepthScale, 0.05f, 100.0f);
-        const int slices = static_cast<int>(std::ceil(std::log(end / begin) / std::log1p(sliceDepthPerDepth) - 1e-3f));
-        g.cascades_.push_back(makeCascade(begin, end, slices, tilePx, v));
-        begin = end;
+    g.requestedTilePx_ = std::max(1, (v.height + std::max(1, config.tilesY) - 1) / std::max(1, config.tilesY));
+    // Past kMaxClusters (a grid of 1-pixel tiles and thin slices at 4k runs to billions) the tiles
+    // double until the grid fits: coarser, never out of memory. coarsened() lets callers say so.
+    for (int tilePx0 = g.requestedTilePx_;; tilePx0 *= 2) {
+        g.cascades_ = cascadesFor(config, v, g.tanHalfY_, tilePx0);
+        uint64_t clusters = 0;
+        for (const Cascade& c : g.cascades_) clusters += uint64_t(c.slices) * uint64_t(c.tilesX) * uint64_t(c.tilesY);
+        if (clusters <= kMaxClusters || tilePx0 >= v.width + v.height) break;
     }
     g.finish();
     return g;

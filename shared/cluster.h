@@ -96,7 +96,11 @@ struct ClusterCoord {
 class ClusterGrid {
 public:
     ClusterGrid() = default;
+    // Grids of more than kMaxClusters clusters are built with coarser tiles instead (coarsened()).
     static ClusterGrid build(const ClusterConfig& config, const ClusterView& view);
+    static constexpr uint64_t kMaxClusters = uint64_t(1) << 18;
+    // True when the config asked for more than kMaxClusters and the tiles were made coarser to fit.
+    bool coarsened() const { return !cascades_.empty() && cascades_.front().tilePx != requestedTilePx_ && requestedTilePx_ != 0; }
     // A grid of screen tiles only (one slice from near to far), as tiled shading uses: the cluster index
     // of a pixel is its tile index.
     static ClusterGrid buildTiles(int tilePx, const ClusterView& view);
@@ -149,6 +153,7 @@ private:
     void finish();
 
     ClusterView view_;
+    int requestedTilePx_ = 0;  // cascade-0 tile size the config asked for (build; 0: buildTiles)
     std::vector<Cascade> cascades_;
     std::vector<ViewBox> boxes_;
     std::vector<glm::vec4> boxSpheres_;

@@ -110,6 +110,7 @@ private:
     uint64_t gpuLightCapacity_ = 0;
     uint64_t indexCapacity_ = 0;
     bool warnedLightCap_ = false;
+    bool warnedCoarseGrid_ = false;
 
     ClusterGrid grid_;
     ClusterGrid tiles_;

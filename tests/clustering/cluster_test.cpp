@@ -118,6 +118,28 @@ TEST(ClusterGrid, SameAnglesAtEveryResolution) {
     EXPECT_NEAR(static_cast<double>(a.clusterCount()), static_cast<double>(b.clusterCount()), 0.25 * a.clusterCount());
 }
 
+// A config whose grid would not fit (1-pixel tiles, slices a twentieth of a tile deep: billions of clusters
+// at 1080p) is built with coarser tiles, within kMaxClusters and still a valid grid; sane configs are not.
+TEST(ClusterGrid, AbsurdConfigIsCoarsenedToTheLimit) {
+    ClusterConfig absurd;
+    absurd.tilesY = 4096;
+    absurd.sliceDepthScale = 0.05f;
+    absurd.cascadeCount = 7;
+    const ClusterGrid g = ClusterGrid::build(absurd, view1080());
+    EXPECT_TRUE(g.coarsened());
+    EXPECT_LE(g.clusterCount(), ClusterGrid::kMaxClusters);
+    EXPECT_GT(g.clusterCount(), ClusterGrid::kMaxClusters / 16) << "coarsened far more than it had to";
+    EXPECT_GT(g.cascades().front().tilePx, 1);
+    const ClusterCoord far = g.coordOf(g.clusterOf(1919.5f, 1079.5f, 1e6f));
+    EXPECT_EQ(far.cascade, static_cast<int>(g.cascades().size()) - 1);
+    EXPECT_EQ(g.clusterIndex(far), g.clusterOf(1919.5f, 1079.5f, 1e6f));
+    EXPECT_FALSE(ClusterGrid::build(ClusterConfig{}, view1080()).coarsened());
+    ClusterConfig fine;
+    fine.tilesY = 32;
+    EXPECT_FALSE(ClusterGrid::build(fine, view1080()).coarsened());
+    EXPECT_FALSE(ClusterGrid::buildTiles(1, view1080()).coarsened());
+}
+
 // Property tests of the overlap tests: they may say "overlap" wrongly, never "no overlap" wrongly.
 TEST(ClusterVolumes, SphereConeHalfSpaceAreConservative) {
     std::mt19937 rng(11);
