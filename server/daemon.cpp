@@ -33,21 +33,32 @@ Daemon Daemon::detach(const std::string& logFile, const std::string& pidFile) {
         while ((n = read(fds[0], buf, sizeof buf)) > 0) message.append(buf, static_cast<size_t>(n));
         const bool ok = message.rfind("ok ", 0) == 0;
         if (message.empty()) message = "   daemon exited before it was ready; see " + logFile;
-        std::fprintf(ok ? stdout : stderr, "%s\n", message.c_str() + 3);
+        std::fprintf(ok ? stdout : stderr, ok ? "%s\n" : "lightwire-server: %s\n", message.c_str() + 3);
         std::exit(ok ? 0 : 1);
     }
     close(fds[0]);
     setsid();
-    const int log = open(logFile.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-    const int devnull = open("/dev/null", O_RDONLY);
-    if (devnull >= 0) dup2(devnull, STDIN_FILENO);
-    if (log >= 0) {
-        dup2(log, STDOUT_FILENO);
-        dup2(log, STDERR_FILENO);
-    }
-    if (!pidFile.empty()) std::ofstream(pidFile) << getpid() << "\n";
     Daemon d;
     d.pipe_ = fds[1];
+    // A log or pid file that cannot be written fails the start (the parent prints why): a daemon whose
+    // output goes nowhere, or that its scripts cannot find, is not running as asked.
+    const int log = open(logFile.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    if (log < 0) {
+        d.failed("--log-file " + logFile + ": " + std::strerror(errno));
+        std::_Exit(1);
+    }
+    const int devnull = open("/dev/null", O_RDONLY);
+    if (devnull >= 0) dup2(devnull, STDIN_FILENO);
+    dup2(log, STDOUT_FILENO);
+    dup2(log, STDERR_FILENO);
+    if (!pidFile.empty()) {
+        std::ofstream pidOut(pidFile);
+        pidOut << getpid() << "\n";
+        if (!pidOut.flush()) {
+            d.failed("--pid-file " + pidFile + ": cannot write it");
+            std::_Exit(1);
+        }
+    }
     return d;
 }
 

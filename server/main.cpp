@@ -7,6 +7,7 @@
 #include <csignal>
 #include <cstdio>
 #include <fstream>
+#include <stdexcept>
 
 #include <CLI/CLI.hpp>
 #include <asio.hpp>
@@ -53,6 +54,14 @@ void raiseDescriptorLimit() {
         limit.rlim_cur = limit.rlim_max;
         if (setrlimit(RLIMIT_NOFILE, &limit) != 0) lw::log::warn("cannot raise the descriptor limit to {}", limit.rlim_max);
     }
+}
+
+// The port files are how scripts find a server started with port 0: one that cannot be written is an
+// error that names the flag and the file, not a server nobody can reach.
+void writePortFile(const char* flag, const std::string& path, unsigned port) {
+    std::ofstream file(path);
+    file << port << "\n";
+    if (!file.flush()) throw std::runtime_error(fmt::format("{} {}: cannot write it", flag, path));
 }
 
 long residentKiB() {
@@ -104,7 +113,7 @@ int run(const Options& opt, lw::Daemon& daemon) {
     LightingServer server(io, ListenOptions{opt.bind, opt.port, opt.maxClients}, limits, state, welcome);
     const std::string where = fmt::format("{}:{}", opt.bind, server.port());
     log::info("listening on {}", where);
-    if (!opt.portFile.empty()) std::ofstream(opt.portFile) << server.port() << "\n";
+    if (!opt.portFile.empty()) writePortFile("--port-file", opt.portFile, server.port());
     daemon.ready(fmt::format("lightwire-server listening on {} (pid {})", where, getpid()));
     std::printf("lightwire-server listening on %s\n", where.c_str());
     std::fflush(stdout);
@@ -142,7 +151,7 @@ int run(const Options& opt, lw::Daemon& daemon) {
             return out;
         });
         log::info("metrics on http://127.0.0.1:{}/metrics", metrics->port());
-        if (!opt.metricsPortFile.empty()) std::ofstream(opt.metricsPortFile) << metrics->port() << "\n";
+        if (!opt.metricsPortFile.empty()) writePortFile("--metrics-port-file", opt.metricsPortFile, metrics->port());
     }
 
     asio::signal_set signals(io, SIGINT, SIGTERM);

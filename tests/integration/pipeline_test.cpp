@@ -236,5 +236,30 @@ TEST(PipelineFaults, BadFlagsAndFilesAreNamed) {
     EXPECT_NE(r.output.find("--server"), std::string::npos) << r.output;
 }
 
+// Files a script relies on to find or stop the server: one that cannot be written fails the start and
+// names flag and file, in the foreground and as a daemon (whose parent prints why), instead of a server
+// listening on a port nobody learns.
+TEST(PipelineFaults, UnwritablePortPidAndLogFilesFailTheStart) {
+    const std::string nowhere = "/nonexistent/lightwire-dir/file";
+    const std::string log = (test::scratchDir("daemon") / "server.log").string();
+    struct Case {
+        std::string flag;  // the one given `nowhere`
+        std::vector<std::string> more;
+    };
+    const std::vector<Case> cases = {
+        {"--port-file", {}},
+        {"--metrics-port-file", {"--metrics-port", "0"}},
+        {"--log-file", {"--daemon"}},
+        {"--pid-file", {"--daemon", "--log-file", log}},
+    };
+    for (const Case& c : cases) {
+        std::vector<std::string> argv{LW_SERVER_BIN, "--scene", "cornell", "--vpls", "16", "--tick-hz", "0", "--port", "0", c.flag, nowhere};
+        argv.insert(argv.end(), c.more.begin(), c.more.end());
+        const RunResult r = test::runProcess(argv, std::chrono::seconds(30));
+        EXPECT_EQ(r.exitCode, 1) << c.flag << ": " << r.output;
+        EXPECT_NE(r.output.find(c.flag + " " + nowhere), std::string::npos) << c.flag << ": " << r.output;
+    }
+}
+
 }  // namespace
 }  // namespace lw
