@@ -100,7 +100,8 @@ public:
     static ClusterGrid build(const ClusterConfig& config, const ClusterView& view);
     static constexpr uint64_t kMaxClusters = uint64_t(1) << 18;
     // True when the config asked for more than kMaxClusters and the tiles were made coarser to fit.
-    bool coarsened() const { return !cascades_.empty() && cascades_.front().tilePx != requestedTilePx_ && requestedTilePx_ != 0; }
+    bool coarsened() const { return requestedTilePx_ != 0 && cascades_.front().tilePx != requestedTilePx_; }
+    int requestedTilePx() const { return requestedTilePx_; }  // cascade-0 tiles the config asked for (0: buildTiles)
     // A grid of screen tiles only (one slice from near to far), as tiled shading uses: the cluster index
     // of a pixel is its tile index.
     static ClusterGrid buildTiles(int tilePx, const ClusterView& view);

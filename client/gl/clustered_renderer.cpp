@@ -334,7 +334,7 @@ void ClusteredRenderer::render(const FrameParams& params, ShadingMode mode, Outp
                 log::warn("the cluster grid asked for ({} tile rows, slice depth {}) exceeds {} clusters at {}x{}: built with {} px tiles "
                           "instead of {} ({} clusters; logged once)",
                           config_.tilesY, config_.sliceDepthScale, ClusterGrid::kMaxClusters, width, height, grid_.cascades().front().tilePx,
-                          (height + std::max(1, config_.tilesY) - 1) / std::max(1, config_.tilesY), grid_.clusterCount());
+                          grid_.requestedTilePx(), grid_.clusterCount());
             }
             lightsDirty_ = true;
         }
