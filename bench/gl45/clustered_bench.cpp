@@ -29,9 +29,10 @@
 #include <cstdlib>
 #include <map>
 #include <random>
-#include <sstream>
 #include <string>
 #include <vector>
+
+#include <CLI/CLI.hpp>
 
 #include "client/gl45/gl45_context.h"
 #include "client/gl45/clustered_deferred.h"
@@ -61,89 +62,44 @@ struct Args {
     bool pageTable = false;
 };
 
-constexpr const char* kUsage =
-    "usage: clustered_bench [--scene FILE.gltf] [--width W] [--height H] [--lights N,N,...]\n"
-    "                       [--modes clustered,clustered-forward,tiled,brute] [--brute-max N] [--frames F] [--tile PX]\n"
-    "                       [--overlap K] [--seed S] [--traversal group|thread] [--page-table] [--5d [--normal-grid N]]\n"
-    "                       [--lighting-table [--views V] [--normal-grid N]]\n";
-
-[[noreturn]] void help() {
-    std::printf(
-        "clustered_bench: GPU time per pass of the GL 4.5 clustered deferred/forward path with N random lights,\n"
-        "beside tiled deferred and brute force; lighting computations and GPU memory of the last frame.\n\n"
-        "%s\n"
-        "  --scene FILE        glTF scene (default scenes/atrium/atrium.gltf)\n"
-        "  --width W --height H  render size (default 1920x1080)\n"
-        "  --lights LIST       light counts to run (default 1000,10000,100000,1000000)\n"
-        "  --modes LIST        clustered (deferred), clustered-forward, tiled (deferred), brute\n"
-        "  --brute-max N       brute force only up to N lights (default 10000)\n"
-        "  --frames F          timed frames, the median is printed (default 7)\n"
-        "  --tile PX           screen tile of clusters and of the tiled baseline (default 32)\n"
-        "  --overlap K         lights reaching an average point of the volume (sets the ranges; default 8)\n"
-        "  --seed S            light placement seed (default 1)\n"
-        "  --traversal T       BVH traversal per cluster: group (32 lanes, default) or thread\n"
-        "  --page-table        active clusters through the page table instead of dense flags\n"
-        "  --5d                5D cluster keys (position and normal cone)\n"
-        "  --normal-grid N     normal cells per cube face for 5D (default 3)\n"
-        "  --lighting-table    lighting computations of exact, tiled, 3D and 5D clustering along the scene's\n"
-        "                      camera path instead of timings (--views V views, default 5)\n"
-        "  -h, --help          this text\n",
-        kUsage);
-    std::exit(0);
-}
-
-[[noreturn]] void usage(const std::string& bad) {
-    std::fprintf(stderr, "clustered_bench: bad argument '%s' (--help lists them)\n%s", bad.c_str(), kUsage);
-    std::exit(2);
-}
-
+// Flags through CLI11, as every other tool of the project: a bad value names the flag, --help lists them.
 Args parse(int argc, char** argv) {
     Args a;
-    for (int i = 1; i < argc; ++i) {
-        const std::string s = argv[i];
-        auto next = [&]() -> std::string {
-            if (i + 1 >= argc) usage(s + " (needs a value)");
-            return argv[++i];
-        };
-        auto number = [&](const std::string& v, double lo, double hi) {
-            char* end = nullptr;
-            const double x = std::strtod(v.c_str(), &end);
-            if (end == v.c_str() || *end != '\0' || x < lo || x > hi) usage(s + " " + v);
-            return x;
-        };
-        if (s == "-h" || s == "--help") help();
-        else if (s == "--scene") a.scene = next();
-        else if (s == "--width") a.width = int(number(next(), 16, 16384));
-        else if (s == "--height") a.height = int(number(next(), 16, 16384));
-        else if (s == "--frames") a.frames = int(number(next(), 1, 1000));
-        else if (s == "--tile") a.tile = int(number(next(), 4, 256));
-        else if (s == "--overlap") a.overlap = float(number(next(), 0.01, 1e4));
-        else if (s == "--seed") a.seed = uint32_t(number(next(), 0, 4e9));
-        else if (s == "--traversal") {
-            const std::string v = next();
-            if (v != "group" && v != "thread") usage(s + " " + v);
-            a.groupTraversal = v == "group";
-        } else if (s == "--lighting-table") a.lightingTable = true;
-        else if (s == "--page-table") a.pageTable = true;
-        else if (s == "--5d") a.fiveD = true;
-        else if (s == "--views") a.views = int(number(next(), 1, 1000));
-        else if (s == "--normal-grid") a.normalGrid = int(number(next(), 1, 16));
-        else if (s == "--brute-max") a.bruteMaxLights = uint32_t(number(next(), 0, 1e8));
-        else if (s == "--lights") {
-            a.lights.clear();
-            std::stringstream list(next());
-            for (std::string item; std::getline(list, item, ',');) a.lights.push_back(uint32_t(number(item, 0, 1e8)));
-        } else if (s == "--modes") {
-            a.modes.clear();
-            std::stringstream list(next());
-            for (std::string item; std::getline(list, item, ',');) {
-                if (item == "clustered") a.modes.push_back(GpuShadingMode::Clustered);
-                else if (item == "clustered-forward") a.modes.push_back(GpuShadingMode::ClusteredForward);
-                else if (item == "tiled") a.modes.push_back(GpuShadingMode::Tiled);
-                else if (item == "brute") a.modes.push_back(GpuShadingMode::Brute);
-                else usage("--modes " + item);
-            }
-        } else usage(s);
+    CLI::App app{"clustered_bench: GPU time per pass of the GL 4.5 clustered deferred/forward path with N random lights, beside tiled "
+                 "deferred and brute force; lighting computations and GPU memory of the last frame"};
+    app.add_option("--scene", a.scene, "glTF scene")->capture_default_str();
+    app.add_option("--width", a.width, "render width")->check(CLI::Range(16, 16384))->capture_default_str();
+    app.add_option("--height", a.height, "render height")->check(CLI::Range(16, 16384))->capture_default_str();
+    app.add_option("--lights", a.lights, "light counts to run, comma-separated")->delimiter(',')->check(CLI::Range(0u, 100000000u))->capture_default_str();
+    std::vector<std::string> modes;
+    app.add_option("--modes", modes, "clustered (deferred), clustered-forward, tiled (deferred), brute; comma-separated (default: all)")
+        ->delimiter(',')
+        ->check(CLI::IsMember({"clustered", "clustered-forward", "tiled", "brute"}));
+    app.add_option("--brute-max", a.bruteMaxLights, "brute force only up to N lights")->check(CLI::Range(0u, 100000000u))->capture_default_str();
+    app.add_option("--frames", a.frames, "timed frames, the median is printed")->check(CLI::Range(1, 1000))->capture_default_str();
+    app.add_option("--tile", a.tile, "screen tile of clusters and of the tiled baseline, pixels")->check(CLI::Range(4, 256))->capture_default_str();
+    app.add_option("--overlap", a.overlap, "lights reaching an average point of the volume (sets the ranges)")->check(CLI::Range(0.01f, 1e4f))->capture_default_str();
+    app.add_option("--seed", a.seed, "light placement seed")->capture_default_str();
+    std::string traversal = "group";
+    app.add_option("--traversal", traversal, "BVH traversal per cluster: group (32 lanes) or thread")->check(CLI::IsMember({"group", "thread"}))->capture_default_str();
+    app.add_flag("--page-table", a.pageTable, "active clusters through the page table instead of dense flags");
+    app.add_flag("--5d", a.fiveD, "5D cluster keys (position and normal cone)");
+    app.add_option("--normal-grid", a.normalGrid, "normal cells per cube face for 5D")->check(CLI::Range(1, 16))->capture_default_str();
+    app.add_flag("--lighting-table", a.lightingTable, "lighting computations of exact, tiled, 3D and 5D clustering along the scene's camera path instead of timings");
+    app.add_option("--views", a.views, "--lighting-table: views along the camera path")->check(CLI::Range(1, 1000))->capture_default_str();
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        std::exit(app.exit(e));
+    }
+    a.groupTraversal = traversal == "group";
+    if (!modes.empty()) {
+        a.modes.clear();
+        for (const std::string& m : modes)
+            a.modes.push_back(m == "clustered" ? GpuShadingMode::Clustered
+                              : m == "clustered-forward" ? GpuShadingMode::ClusteredForward
+                              : m == "tiled" ? GpuShadingMode::Tiled
+                                             : GpuShadingMode::Brute);
     }
     return a;
 }

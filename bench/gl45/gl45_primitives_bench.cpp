@@ -19,6 +19,8 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+
 #include "client/gl45/gl45_context.h"
 #include "client/gl45/gpu_primitives.h"
 
@@ -38,71 +40,36 @@ struct Args {
     bool verify = false;
 };
 
-constexpr const char* kUsage =
-    "usage: gl45_primitives_bench [--min-log2 K] [--max-log2 K] [--runs R] [--ops copy,compact,scan,sort,sortkv]\n"
-    "                             [--workgroups P] [--items I] [--radix-bits 4|8] [--shared] [--verify]\n";
-
-[[noreturn]] void help() {
-    std::printf(
-        "gl45_primitives_bench: GPU times of the Paper I primitives (stream compaction, scan, radix sort) on a\n"
-        "headless GL 4.5 context, beside a device-to-device copy; a table of ms, Gelem/s and GB/s per size.\n\n"
-        "%s\n"
-        "  --min-log2 K      smallest input, 2^K u32 elements (default 20)\n"
-        "  --max-log2 K      largest input (default: the largest the GPU's memory and SSBO limit allow)\n"
-        "  --runs R          timed runs per figure, the median is printed (default 9)\n"
-        "  --ops LIST        which rows: copy, compact, scan, sort (keys), sortkv (keys and values)\n"
-        "  --workgroups P    at most P workgroups a pass (default: 8 per SM, else 1024)\n"
-        "  --items I         elements per thread per tile, multiple of 4, 4..32 (default 16, or 8)\n"
-        "  --radix-bits B    digit width of one radix pass: 4 or 8 (default 8)\n"
-        "  --shared          shared-memory workgroup scans even where subgroup arithmetic exists\n"
-        "  --verify          check every result against the CPU (slow for large inputs)\n"
-        "  -h, --help        this text\n",
-        kUsage);
-    std::exit(0);
-}
-
-[[noreturn]] void usage(const std::string& bad) {
-    std::fprintf(stderr, "gl45_primitives_bench: bad argument '%s' (--help lists them)\n%s", bad.c_str(), kUsage);
-    std::exit(2);
-}
-
+// Flags through CLI11, as every other tool of the project: a bad value names the flag, --help lists them.
 Args parse(int argc, char** argv) {
     Args a;
-    for (int i = 1; i < argc; ++i) {
-        const std::string s = argv[i];
-        auto next = [&]() -> const char* {
-            if (i + 1 >= argc) usage(s + " (needs a value)");
-            return argv[++i];
-        };
-        auto number = [&](int lo, int hi) {
-            const char* v = next();
-            char* end = nullptr;
-            const long x = std::strtol(v, &end, 10);
-            if (end == v || *end != '\0' || x < lo || x > hi) usage(s + " " + v);
-            return int(x);
-        };
-        if (s == "-h" || s == "--help") help();
-        else if (s == "--min-log2") a.minLog2 = number(0, 31);
-        else if (s == "--max-log2") a.maxLog2 = number(0, 31);
-        else if (s == "--runs") a.runs = number(1, 1000);
-        else if (s == "--ops") {
-            a.ops = next();
-            std::stringstream list(a.ops);
-            for (std::string item; std::getline(list, item, ',');)
-                if (item != "copy" && item != "compact" && item != "scan" && item != "sort" && item != "sortkv")
-                    usage("--ops " + item);
-        } else if (s == "--workgroups") a.options.maxWorkgroups = uint32_t(number(1, 65536));
-        else if (s == "--items") {
-            a.options.itemsPerThread = uint32_t(number(4, 32));
-            if (a.options.itemsPerThread % 4 != 0) usage(s + " " + std::to_string(a.options.itemsPerThread) + " (a multiple of 4)");
-        } else if (s == "--radix-bits") {
-            a.options.radixBitsPerPass = uint32_t(number(4, 8));
-            if (a.options.radixBitsPerPass != 4 && a.options.radixBitsPerPass != 8) usage(s + " " + std::to_string(a.options.radixBitsPerPass) + " (4 or 8)");
-        } else if (s == "--shared") a.options.forceSharedMemory = true;
-        else if (s == "--verify") a.verify = true;
-        else usage(s);
+    CLI::App app{"gl45_primitives_bench: GPU times of the Paper I primitives (stream compaction, scan, radix sort) on a headless GL 4.5 "
+                 "context, beside a device-to-device copy; a table of ms, Gelem/s and GB/s per size"};
+    app.add_option("--min-log2", a.minLog2, "smallest input, 2^K u32 elements")->check(CLI::Range(0, 31))->capture_default_str();
+    app.add_option("--max-log2", a.maxLog2, "largest input (default: the largest the GPU's memory and SSBO limit allow)")->check(CLI::Range(1, 31));
+    app.add_option("--runs", a.runs, "timed runs per figure, the median is printed")->check(CLI::Range(1, 1000))->capture_default_str();
+    app.add_option("--ops", a.ops, "which rows: copy, compact, scan, sort (keys), sortkv (keys and values)")
+        ->check(CLI::Validator(
+            [](std::string& list) {
+                std::stringstream items(list);
+                for (std::string item; std::getline(items, item, ',');)
+                    if (item != "copy" && item != "compact" && item != "scan" && item != "sort" && item != "sortkv") return "unknown op '" + item + "'";
+                return std::string();
+            },
+            "LIST"))
+        ->capture_default_str();
+    app.add_option("--workgroups", a.options.maxWorkgroups, "at most P workgroups a pass (default: 8 per SM, else 1024)")->check(CLI::Range(1u, 65536u));
+    app.add_option("--items", a.options.itemsPerThread, "elements per thread per tile, a multiple of 4 (default 16, or 8)")
+        ->check(CLI::IsMember({4u, 8u, 12u, 16u, 20u, 24u, 28u, 32u}));
+    app.add_option("--radix-bits", a.options.radixBitsPerPass, "digit width of one radix pass")->check(CLI::IsMember({4u, 8u}))->capture_default_str();
+    app.add_flag("--shared", a.options.forceSharedMemory, "shared-memory workgroup scans even where subgroup arithmetic exists");
+    app.add_flag("--verify", a.verify, "check every result against the CPU (slow for large inputs)");
+    try {
+        app.parse(argc, argv);
+        if (a.maxLog2 != 0 && a.maxLog2 < a.minLog2) throw CLI::ValidationError("--max-log2", "below --min-log2");
+    } catch (const CLI::ParseError& e) {
+        std::exit(app.exit(e));
     }
-    if (a.maxLog2 != 0 && a.maxLog2 < a.minLog2) usage("--max-log2 " + std::to_string(a.maxLog2) + " (below --min-log2)");
     return a;
 }
 
