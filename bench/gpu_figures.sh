@@ -7,7 +7,7 @@
 #
 #   bench/gpu_figures.sh BIN_DIR OUT_DIR [--quick]
 #
-# BIN_DIR: a build folder (or a copy of its executables with scenes/ beside them). OUT_DIR gets one log per
+# BIN_DIR: a build folder, or the folder bench/gpu_bundle.sh packs from one. OUT_DIR gets one log per
 # step, media/ (the media evaluation's CSV and images) and summary.txt. --quick runs tiny sizes, to check
 # the script on any machine (llvmpipe included); its figures mean nothing. CUB's side runs where nvcc is
 # on PATH (CUDA_ARCH=sm_90 for an nvcc without -arch=native). Each step has a time limit; a step that
@@ -22,6 +22,8 @@ quick=0
 [ "${3:-}" = "--quick" ] && quick=1
 [ $# -le 2 ] || [ $quick = 1 ] || usage
 here=$(cd "$(dirname "$0")" && pwd)
+# A folder from bench/gpu_bundle.sh carries the shared libraries a bare GPU machine lacks.
+[ -d "$bin/lib" ] && export LD_LIBRARY_PATH="$bin/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 for exe in gl45_primitives_bench clustered_bench lightwire-client lightwire-server lightwire-media-eval cluster_assign_bench; do
   [ -x "$bin/$exe" ] || { echo "$0: $bin/$exe not found: build it first (./lightwire build)" >&2; exit 2; }
 done

@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # bench/gpu_figures.sh --quick on this machine's GL (llvmpipe in CI): every step runs, and the summary
 # still finds each figure in its tool's output (a changed table format would otherwise only show on the
-# GPU machine, as a summary with lines missing).
+# GPU machine, as a summary with lines missing). It runs from the folder bench/gpu_bundle.sh packs, as
+# the GPU machine does, so a bundle that lacks an executable or a scene fails here too.
 #   gpu_figures_quick_test.sh SOURCE_DIR BUILD_DIR WORK_DIR
 set -u
 src=$1 build=$2 work=$3
 rm -rf "$work"
-bash "$src/bench/gpu_figures.sh" "$build" "$work" --quick || { echo "FAIL: bench/gpu_figures.sh --quick exited with $?"; exit 1; }
+bash "$src/bench/gpu_bundle.sh" "$build" "$work/bundle" || { echo "FAIL: bench/gpu_bundle.sh exited with $?"; exit 1; }
+bash "$src/bench/gpu_figures.sh" "$work/bundle" "$work" --quick || { echo "FAIL: bench/gpu_figures.sh --quick exited with $?"; exit 1; }
 status=0
 expect() {
   grep -qE "$1" "$work/summary.txt" || { echo "FAIL: the summary has no line matching '$1'"; status=1; }
