@@ -37,43 +37,6 @@ else
   logs=(22 28); lights=1000,10000,100000,1000000; width=1920; height=1080; frames=20; cubRuns=5; mapSize=1024; mediaFrames=20
 fi
 
-# step NAME SECONDS COMMAND...: runs COMMAND into OUT_DIR/NAME.txt, says how it ended.
-failed=()
-step() {
-  local name=$1 limit=$2; shift 2
-  local t0=$SECONDS
-  printf '== %-22s' "$name"
-  timeout "$limit" "$@" > "$out/$name.txt" 2>&1
-  local rc=$?
-  if [ $rc = 0 ]; then echo " done in $((SECONDS - t0)) s"; else
-    [ $rc = 124 ] && echo " timed out after $limit s" || echo " failed (exit $rc)"
-    failed+=("$name"); fi
-}
-
-{ nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader 2>/dev/null || echo "no nvidia-smi"; } > "$out/device.txt"
-nvccPid=
-if command -v nvcc >/dev/null; then
-  nvcc -O3 -std=c++17 -arch="${CUDA_ARCH:-native}" -o "$out/cub_primitives_bench" "$here/gl45/cub/cub_primitives_bench.cu" > "$out/nvcc.txt" 2>&1 &
-  nvccPid=$!
-fi
-step primitives 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5
-if [ -n "$nvccPid" ]; then
-  if wait "$nvccPid"; then step cub 40 "$out/cub_primitives_bench" "$cubRuns" "${logs[1]}" "${logs[0]}"
-  else echo "== cub: nvcc failed ($out/nvcc.txt)"; failed+=(cub); fi
-else echo "== cub: no nvcc on PATH, CUB's side not run"; fi
-step clustered 90 "$bin/clustered_bench" --scene "$bin/scenes/atrium/atrium.gltf" --width $width --height $height --lights $lights --frames 5
-step es3_frame 90 bash "$here/clustering/gpu_frame_time.sh" "$bin" $frames $width $height 6450
-# The grid beside the default on the front of bench/clustering/grid_sweep.py (cube slices: fewer lighting
-# computations, more assignment time); the GPU's frame time decides between them.
-MODES=clustered CLIENT_FLAGS="--slice-depth 1" step es3_frame_cube_slices 90 bash "$here/clustering/gpu_frame_time.sh" "$bin" $frames $width $height 6450
-step media 90 bash -c "cd '$bin' && ./lightwire-media-eval --scene scenes/fog/fog.gltf --width $width --height $height \
-  --shadow-map $mapSize --frames $mediaFrames --strata 8 --out '$out/media'"
-if [ $quick = 0 ]; then
-  [ -x "$bin/gl45_primitives_test" ] && step primitives_test 60 "$bin/gl45_primitives_test" --gtest_also_run_disabled_tests
-  [ -x "$bin/gl45_clustered_deferred_test" ] && step clustered_test 60 bash -c "cd '$bin' && ./gl45_clustered_deferred_test"
-  step assign 40 "$bin/cluster_assign_bench" --benchmark_filter='AssignThreads|Assign(One|All)Thread.*/0$' --benchmark_min_time=0.2
-fi
-
 # ---- summary: each figure beside its target ----
 summary() {
   echo "device: $(head -1 "$out/device.txt"), $(nproc) cores"
@@ -123,5 +86,43 @@ summary() {
   [ -f "$out/assign.txt" ] && grep '^BM_Assign' "$out/assign.txt" | awk '{ printf "CPU assignment %s: %s %s\n", $1, $2, $3 }'
   [ ${#failed[@]} = 0 ] || echo "steps that failed or timed out: ${failed[*]} (logs in $out)"
 }
+# step NAME SECONDS COMMAND...: runs COMMAND into OUT_DIR/NAME.txt, says how it ended.
+failed=()
+step() {
+  local name=$1 limit=$2; shift 2
+  local t0=$SECONDS
+  printf '== %-22s' "$name"
+  timeout "$limit" "$@" > "$out/$name.txt" 2>&1
+  local rc=$?
+  if [ $rc = 0 ]; then echo " done in $((SECONDS - t0)) s"; else
+    [ $rc = 124 ] && echo " timed out after $limit s" || echo " failed (exit $rc)"
+    failed+=("$name"); fi
+  summary > "$out/summary.txt"  # so far: a run cut short still leaves the figures it took
+}
+
+{ nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader 2>/dev/null || echo "no nvidia-smi"; } > "$out/device.txt"
+nvccPid=
+if command -v nvcc >/dev/null; then
+  nvcc -O3 -std=c++17 -arch="${CUDA_ARCH:-native}" -o "$out/cub_primitives_bench" "$here/gl45/cub/cub_primitives_bench.cu" > "$out/nvcc.txt" 2>&1 &
+  nvccPid=$!
+fi
+step primitives 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5
+if [ -n "$nvccPid" ]; then
+  if wait "$nvccPid"; then step cub 40 "$out/cub_primitives_bench" "$cubRuns" "${logs[1]}" "${logs[0]}"
+  else echo "== cub: nvcc failed ($out/nvcc.txt)"; failed+=(cub); fi
+else echo "== cub: no nvcc on PATH, CUB's side not run"; fi
+step clustered 90 "$bin/clustered_bench" --scene "$bin/scenes/atrium/atrium.gltf" --width $width --height $height --lights $lights --frames 5
+step es3_frame 90 bash "$here/clustering/gpu_frame_time.sh" "$bin" $frames $width $height 6450
+step media 90 bash -c "cd '$bin' && ./lightwire-media-eval --scene scenes/fog/fog.gltf --width $width --height $height \
+  --shadow-map $mapSize --frames $mediaFrames --strata 8 --out '$out/media'"
+# The grid beside the default on the front of bench/clustering/grid_sweep.py (cube slices: fewer lighting
+# computations, more assignment time); the GPU's frame time decides between them.
+MODES=clustered CLIENT_FLAGS="--slice-depth 1" step es3_frame_cube_slices 90 bash "$here/clustering/gpu_frame_time.sh" "$bin" $frames $width $height 6450
+if [ $quick = 0 ]; then
+  [ -x "$bin/gl45_primitives_test" ] && step primitives_test 60 "$bin/gl45_primitives_test" --gtest_also_run_disabled_tests
+  [ -x "$bin/gl45_clustered_deferred_test" ] && step clustered_test 60 bash -c "cd '$bin' && ./gl45_clustered_deferred_test"
+  step assign 40 "$bin/cluster_assign_bench" --benchmark_filter='AssignThreads|Assign(One|All)Thread.*/0$' --benchmark_min_time=0.2
+fi
+
 summary | tee "$out/summary.txt"
 [ ${#failed[@]} = 0 ]  # exit status: 1 when a step failed or timed out
