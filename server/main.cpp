@@ -28,7 +28,7 @@ namespace {
 struct Options {
     std::string scene = "cornell";
     std::string bind = "127.0.0.1";
-    uint16_t port = 7447;
+    int port = 7447;  // checked to 0..65535 by its flag
     uint32_t vpls = 1024;
     uint32_t bounces = 1;
     float rangeThreshold = 0.05f;
@@ -110,7 +110,7 @@ int run(const Options& opt, lw::Daemon& daemon) {
     // An honest client sends one Ack per update plus a keep-alive per second: leave room above the tick rate.
     limits.maxFramesPerSecond = std::max(opt.maxClientFramesPerSecond, 4.0 * opt.tickHz + 10.0);
     limits.frameBurst = 2.0 * limits.maxFramesPerSecond;
-    LightingServer server(io, ListenOptions{opt.bind, opt.port, opt.maxClients}, limits, state, welcome);
+    LightingServer server(io, ListenOptions{opt.bind, static_cast<uint16_t>(opt.port), opt.maxClients}, limits, state, welcome);
     const std::string where = fmt::format("{}:{}", opt.bind, server.port());
     log::info("listening on {}", where);
     if (!opt.portFile.empty()) writePortFile("--port-file", opt.portFile, server.port());
@@ -225,7 +225,7 @@ int main(int argc, char** argv) {
     CLI::App app{"lightwire-server: computes indirect light as virtual point lights and streams it to lightwire clients"};
     app.add_option("--scene", opt.scene, "glTF file, or the name of a built-in scene (cornell, atrium)")->capture_default_str();
     app.add_option("--bind", opt.bind, "address to listen on")->capture_default_str();
-    app.add_option("--port", opt.port, "TCP port; 0 picks a free one and prints it")->capture_default_str();
+    app.add_option("--port", opt.port, "TCP port; 0 picks a free one and prints it")->capture_default_str()->check(CLI::Range(0, 65535));
     app.add_option("--vpls", opt.vpls, "VPL budget over all lights (0: direct light only)")->capture_default_str()->check(CLI::Range(0u, 1u << 22));
     app.add_option("--bounces", opt.bounces, "indirect bounces per light path")->capture_default_str()->check(CLI::Range(1u, 8u));
     app.add_option("--vpl-range-threshold", opt.rangeThreshold, "VPL range cut, as a fraction of a VPL's share of the mean indirect irradiance")

@@ -231,6 +231,10 @@ TEST(PipelineFaults, BadFlagsAndFilesAreNamed) {
     r = test::runProcess({LW_SERVER_BIN, "--vpls", "-5"}, std::chrono::seconds(30));
     EXPECT_NE(r.exitCode, 0);
     EXPECT_NE(r.output.find("--vpls"), std::string::npos) << r.output;
+    // Past a TCP port's 16 bits: the range, not a failed conversion.
+    r = test::runProcess({LW_SERVER_BIN, "--port", "99999"}, std::chrono::seconds(30));
+    EXPECT_NE(r.exitCode, 0);
+    EXPECT_NE(r.output.find("--port: Value 99999 not in range 0 to 65535"), std::string::npos) << r.output;
     r = test::runProcess({LW_CLIENT_BIN, "--server", "localhost"}, std::chrono::seconds(30));
     EXPECT_EQ(r.exitCode, 2) << r.output;
     EXPECT_NE(r.output.find("--server"), std::string::npos) << r.output;
