@@ -86,6 +86,7 @@ summary() {
   [ -f "$out/assign.txt" ] && grep '^BM_Assign' "$out/assign.txt" | awk '{ printf "CPU assignment %s: %s %s\n", $1, $2, $3 }'
   [ ${#failed[@]} = 0 ] || echo "steps that failed or timed out: ${failed[*]} (logs in $out)"
 }
+
 # step NAME SECONDS COMMAND...: runs COMMAND into OUT_DIR/NAME.txt, says how it ended.
 failed=()
 step() {
