@@ -13,8 +13,8 @@ set -euo pipefail
 [ $# = 2 ] || { echo "usage: $0 BUILD_DIR OUT_DIR" >&2; exit 2; }
 build=$1 out=$2
 [ -d "$build" ] || { echo "$0: no folder $build" >&2; exit 2; }
-executables=(lightwire-client lightwire-server clustered_bench gl45_primitives_bench lightwire-media-eval cluster_assign_bench)
-optional=(gl45_primitives_test gl45_clustered_deferred_test)  # run by gpu_figures.sh where present
+# The executables gpu_figures.sh names: those it needs, then those it runs where present.
+{ read -r -a executables; read -r -a optional; } < <(bash "$(dirname "$0")/gpu_figures.sh" --executables)
 for e in "${executables[@]}"; do
   [ -x "$build/$e" ] || { echo "$0: $build/$e not found: build it first (./lightwire build)" >&2; exit 2; }
 done

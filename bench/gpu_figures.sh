@@ -14,6 +14,11 @@
 # fails or times out is reported, the rest still run, and the script exits with 1.
 # tests/integration/gpu_figures_quick_test.sh runs --quick in CI and checks the summary's lines.
 set -uo pipefail
+# What the steps run: the executables they need, and those whose steps run only where present.
+# bench/gpu_bundle.sh packs these (`gpu_figures.sh --executables`: one line each).
+required=(gl45_primitives_bench clustered_bench lightwire-client lightwire-server lightwire-media-eval cluster_assign_bench)
+optional=(gl45_primitives_test gl45_clustered_deferred_test)
+[ "${1:-}" = "--executables" ] && { echo "${required[*]}"; echo "${optional[*]}"; exit 0; }
 usage() { echo "usage: $0 BIN_DIR OUT_DIR [--quick]" >&2; exit 2; }
 [ $# -ge 2 ] || usage
 bin=$(cd "$1" 2>/dev/null && pwd) || { echo "$0: no folder $1" >&2; exit 2; }
@@ -24,7 +29,7 @@ quick=0
 here=$(cd "$(dirname "$0")" && pwd)
 # A folder from bench/gpu_bundle.sh carries the shared libraries a bare GPU machine lacks.
 [ -d "$bin/lib" ] && export LD_LIBRARY_PATH="$bin/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
-for exe in gl45_primitives_bench clustered_bench lightwire-client lightwire-server lightwire-media-eval cluster_assign_bench; do
+for exe in "${required[@]}"; do
   [ -x "$bin/$exe" ] || { echo "$0: $bin/$exe not found: build it first (./lightwire build)" >&2; exit 2; }
 done
 [ -f "$bin/scenes/atrium/atrium.gltf" ] && [ -f "$bin/scenes/fog/fog.gltf" ] ||
