@@ -244,6 +244,20 @@ void ClusterAssigner::RunFiler::fileRuns(const int32_t* light, const int32_t* fi
     for (uint32_t b = 0; b < bucketCount; ++b)
         if (static_cast<size_t>(bucketCursors[b].end - bucketCursors[b].at) < 3 * n) grow(b, 3 * n);
     size_t k = 0;
+    if (bucketCount == 1) {  // kOneBucketClusters: no bucket to look up
+        uint32_t* at = bucketCursors[0].at;
+        for (; k < n; ++k) {
+            const uint32_t f = static_cast<uint32_t>(first[k]), c = static_cast<uint32_t>(count[k]);
+            at[0] = static_cast<uint32_t>(light[k]);
+            at[1] = f;
+            at[2] = c;
+            at += 3;
+            ++clusterCounts[f];
+            --clusterCounts[f + c];
+        }
+        bucketCursors[0].at = at;
+        return;
+    }
     for (; k + 2 <= n; k += 2) {
         const uint32_t l0 = static_cast<uint32_t>(light[k]), f0 = static_cast<uint32_t>(first[k]), n0 = static_cast<uint32_t>(count[k]);
         const uint32_t l1 = static_cast<uint32_t>(light[k + 1]), f1 = static_cast<uint32_t>(first[k + 1]), n1 = static_cast<uint32_t>(count[k + 1]);
@@ -285,7 +299,11 @@ void ClusterAssigner::RunFiler::grow(uint32_t bucket, size_t words) {
 }
 
 void ClusterAssigner::setBuckets(const ClusterGrid& grid, unsigned workerCount) {
-    const uint32_t clusters = std::clamp(grid.clusterCount() / (4u * std::max(1u, workerCount)), 1u, kBucketClusters);
+    // One thread on a small grid: one bucket. Its write lines lie in L1 or close to it, and filing into
+    // several buckets costs more than it saves (kOneBucketClusters).
+    const uint32_t clusters = workerCount <= 1 && grid.clusterCount() <= kOneBucketClusters
+                                  ? grid.clusterCount()
+                                  : std::clamp(grid.clusterCount() / (4u * std::max(1u, workerCount)), 1u, kBucketClusters);
     bucketOf_.resize(grid.clusterCount());
     uint32_t bucket = 0, bucketStart = 0;
     for (const Cascade& k : grid.cascades()) {

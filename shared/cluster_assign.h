@@ -143,12 +143,17 @@ private:
     bool warnedDrop_ = false;
     std::vector<Worker> workers_;
     // Pass 2 writes each cluster's lights through its cursor, and with light order first the cursors of every
-    // cluster are live at once: 894 clusters at 1080p (thousands on finer grids), one index cache line each,
-    // more than the L1 cache holds. So pass 1 files its runs by bucket of about kBucketClusters consecutive
+    // cluster are live at once: thousands of clusters on fine grids, one index cache line each, more than
+    // the L1 cache holds. So pass 1 files its runs by bucket of about kBucketClusters consecutive
     // clusters, and pass 2 takes one bucket at a time, its lines staying in L1. A bucket holds whole tile rows (no run crosses
     // one), so each cluster's lights stay in light order. With threads, pass 2 splits the buckets among
     // them: at least four buckets per thread (down to one tile row each) keep the split even.
     static constexpr uint32_t kBucketClusters = 256;
+    // Up to this many clusters one thread files every run in one bucket: on the default grid at 1080p (894
+    // clusters) that took 4-6 % less time than four buckets for 1k, 10k and 100k lights, as did the 4- and
+    // 5-row grids (336, 570); on the 8-row grid (2,136) it made no difference, on the previous grid (3,240)
+    // it took 10 % more (cluster_assign_bench, interleaved rounds).
+    static constexpr uint32_t kOneBucketClusters = 1024;
     void setBuckets(const ClusterGrid& grid, unsigned workerCount);
     std::vector<uint32_t> bucketOf_;  // per cluster
     std::vector<uint32_t> bucketFirst_;  // per bucket, its first cluster (+1: the cluster count)

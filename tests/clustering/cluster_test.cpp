@@ -353,7 +353,7 @@ TEST(ClusterAssign, ConservativeForVplsOfEveryOrientationAndSpheresAtTheEye) {
 TEST(ClusterAssign, ThreadCountDoesNotChangeTheLists) {
     const Camera cam = testCamera();
     const bool simdBefore = clusterSimdEnabled();
-    for (int tilesY : {8, 24}) {
+    for (int tilesY : {6, 8, 24}) {  // 6: the default, one bucket on one thread (kOneBucketClusters)
         ClusterConfig config;
         config.tilesY = tilesY;
         const ClusterGrid g = ClusterGrid::build(config, view1080());
