@@ -149,10 +149,11 @@ private:
     // one), so each cluster's lights stay in light order. With threads, pass 2 splits the buckets among
     // them: at least four buckets per thread (down to one tile row each) keep the split even.
     static constexpr uint32_t kBucketClusters = 256;
-    // Up to this many clusters one thread files every run in one bucket: on the default grid at 1080p (894
-    // clusters) that took 4-6 % less time than four buckets for 1k, 10k and 100k lights, as did the 4- and
-    // 5-row grids (336, 570); on the 8-row grid (2,136) it made no difference, on the previous grid (3,240)
-    // it took 10 % more (cluster_assign_bench, interleaved rounds).
+    // Up to this many clusters one thread files every run in one bucket, with no bucket to look up per run:
+    // at 1080p that took 6-7 % less time than four buckets on the default grid (894 clusters) for 1k and
+    // 10k lights (100k: no change beyond the noise) and 8-9 % less on the 4- and 5-row grids (336, 570).
+    // One bucket made no difference on the 8-row grid (2,136) and took 10 % more on the previous grid
+    // (3,240), whose write lines are four times L1 (cluster_assign_bench, interleaved rounds).
     static constexpr uint32_t kOneBucketClusters = 1024;
     void setBuckets(const ClusterGrid& grid, unsigned workerCount);
     std::vector<uint32_t> bucketOf_;  // per cluster
