@@ -7,6 +7,7 @@ set(LIGHTWIRE_ES3_SHADERS
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/clustered.vert
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/clustered.frag
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/tiled_depth.frag
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/depth_only.frag
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/distance.vert
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/distance.frag
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_volume.vert

@@ -52,6 +52,7 @@ struct Options {
     std::string logLevel = "info";
     std::string shading = "clustered";  // clustered | tiled | brute
     bool heatmap = false;
+    bool noDepthOnlyPass = false;
     float heatmapMax = 0.0f;  // 0: auto
     std::string cameraPath;
     lw::ClusterConfig grid;  // the cluster grid (--cluster-tiles, --cascades, ...)
@@ -149,6 +150,7 @@ int runHeadless(const Options& opt, const lw::Scene& scene, LightSource& src, fl
         return 1;
     }
     if (opt.threads > 0) renderer->setAssignThreads(opt.threads);
+    renderer->setDepthOnlyPass(!opt.noDepthOnlyPass);
     if (opt.heatmap && !target.isFloat()) {
         log::error("--heatmap needs a float render target (GL_EXT_color_buffer_float) to count lights per pixel");
         return 1;
@@ -334,6 +336,7 @@ int runWindow(const Options& opt, const lw::Scene& scene, LightSource& src, floa
         return 1;
     }
     if (opt.threads > 0) renderer->setAssignThreads(opt.threads);
+    renderer->setDepthOnlyPass(!opt.noDepthOnlyPass);
     gl::ShadingMode mode = gl::ShadingMode::Clustered;
     gl::parseShadingMode(opt.shading, mode);
     bool heatmap = opt.heatmap;
@@ -503,6 +506,8 @@ int main(int argc, char** argv) {
                    "--out (and --linear-out) then name directories");
     lw::addClusterGridFlags(app, opt.grid);
     app.add_option("--assign-threads", opt.threads, "threads for the cluster light assignment (default: all cores)");
+    app.add_flag("--no-depth-pass", opt.noDepthOnlyPass, "clustered and tiled: no depth-only pass before the forward pass (each fragment "
+                 "nearest so far in draw order runs the light loop)");
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -55,6 +55,8 @@ std::unique_ptr<ClusteredRenderer> ClusteredRenderer::create(const Scene& scene,
     if (!r->clustered_) return nullptr;
     r->depth_ = compileProgram(kShader_clustered_vert, kShader_tiled_depth_frag, "tiled_depth", error);
     if (!r->depth_) return nullptr;
+    r->depthOnly_ = compileProgram(kShader_clustered_vert, kShader_depth_only_frag, "depth_only", error);
+    if (!r->depthOnly_) return nullptr;
 
     GLuint p = r->forward_.handle();
     r->uf_.clipFromWorld = glGetUniformLocation(p, "uClipFromWorld");
@@ -99,6 +101,7 @@ std::unique_ptr<ClusteredRenderer> ClusteredRenderer::create(const Scene& scene,
     r->ud_.packed = glGetUniformLocation(p, "uPacked");
     r->ud_.logNear = glGetUniformLocation(p, "uLogNear");
     r->ud_.invLogRange = glGetUniformLocation(p, "uInvLogRange");
+    r->depthOnlyClipFromWorld_ = glGetUniformLocation(r->depthOnly_.handle(), "uClipFromWorld");
 
     r->mesh_ = SceneMesh::upload(scene);
     r->primaryMinDistance_ = kPrimaryMinDistanceFraction * scene.bounds.diagonal();
@@ -384,9 +387,21 @@ void ClusteredRenderer::render(const FrameParams& params, ShadingMode mode, Outp
     stats_.lightGpuBytes = lightTexture_.gpuBytes();
 
     const bool medium = updateAirlight(cam, clipFromWorld, output, width, height);
-    timer_.begin("Forward");
     glClearColor(0.0f, 0.0f, 0.0f, 1.0f);
     glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    if (depthOnlyPass_) {
+        // Each pixel's nearest depth first, so the forward pass runs the light loop once per pixel: the
+        // fragment stage is what the frame costs (on a data-centre GPU it has a small share of the chip).
+        timer_.begin("DepthOnly");
+        glUseProgram(depthOnly_.handle());
+        glUniformMatrix4fv(depthOnlyClipFromWorld_, 1, GL_FALSE, glm::value_ptr(clipFromWorld));
+        glColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
+        drawGeometry();
+        glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+        glDepthFunc(GL_EQUAL);
+        glDepthMask(GL_FALSE);
+    }
+    timer_.begin("Forward");
     glUseProgram(clustered_.handle());
     glUniformMatrix4fv(uc_.clipFromWorld, 1, GL_FALSE, glm::value_ptr(clipFromWorld));
     glUniformMatrix4fv(uc_.viewFromWorld, 1, GL_FALSE, glm::value_ptr(viewFromWorld));
@@ -408,6 +423,8 @@ void ClusteredRenderer::render(const FrameParams& params, ShadingMode mode, Outp
     glUniform1i(uc_.indices, 2);
     bindMedium(medium, uc_.hasMedium, uc_.extinction, uc_.airlight);
     drawGeometry();
+    glDepthFunc(GL_LESS);
+    glDepthMask(GL_TRUE);
     if (medium) lightVolumes_->drawBackground(params.displayOutput, params.exposure);
     glActiveTexture(GL_TEXTURE0);
     timer_.end();

@@ -72,6 +72,9 @@ public:
     void setHeatmapMax(float lights) { heatmapMax_ = lights; }
     // Tiled shading's tile size in pixels; 0 (the default) = the viewport height / kTiledTileRows.
     void setTilePx(int px) { tilePx_ = px; }
+    // Clustered and tiled shading: a depth-only pass first, so the forward pass shades each pixel once
+    // (default on; brute force is the reference and draws in one pass).
+    void setDepthOnlyPass(bool on) { depthOnlyPass_ = on; }
     void setAssignThreads(unsigned threads);
     // Lowers the capacities below what this GPU's textures hold (0: keep the GPU's), as a smaller GPU
     // would have them (tests of the graceful degradation past capacity); the light cap applies from the
@@ -100,6 +103,9 @@ private:
     Program forward_;
     Program clustered_;
     Program depth_;
+    Program depthOnly_;  // depth_only.frag: the depth-only pass before the forward pass
+    GLint depthOnlyClipFromWorld_ = -1;
+    bool depthOnlyPass_ = true;
     SceneMesh mesh_;
     float primaryMinDistance_ = 1e-3f;
     float vplMinDistance_ = 0.05f;

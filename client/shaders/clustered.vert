@@ -15,6 +15,9 @@ out vec3 vNormal;
 out vec3 vAlbedo;
 // Linear in view space, so perspective-correct interpolation gives the fragment's exact view depth.
 out float vViewDepth;
+// The depth-only pass (depth_only.frag) and the forward pass run this shader in two programs: the
+// forward pass's GL_EQUAL depth test needs the same gl_Position in both.
+invariant gl_Position;
 
 void main() {
     vWorldPosition = aPosition;

@@ -25,8 +25,12 @@ lw::test::HeadlessGl45Context* context() { return lw::test::headlessGl45(); }
 
 Buffer upload(const std::vector<uint32_t>& data, size_t minElements = 0) {
     const size_t count = std::max({data.size(), minElements, size_t(1)});
+    // Zeros past `data`: a new buffer's contents are undefined (llvmpipe zeroes them, NVIDIA's driver
+    // hands back recycled memory), and TooSmallBufferIsRefused reads them back.
+    std::vector<uint32_t> words(count, 0u);
+    std::copy(data.begin(), data.end(), words.begin());
     Buffer b = createBuffer(count * 4);
-    if (!data.empty()) glNamedBufferSubData(b.handle(), 0, GLsizeiptr(data.size() * 4), data.data());
+    glNamedBufferSubData(b.handle(), 0, GLsizeiptr(count * 4), words.data());
     return b;
 }
 
