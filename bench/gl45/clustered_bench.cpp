@@ -60,6 +60,7 @@ struct Args {
     int normalGrid = 3;
     bool fiveD = false;  // time the clustered modes with 5D keys (--normal-grid cells a face)
     bool pageTable = false;
+    bool halfGBuffer = false;
 };
 
 // Flags through CLI11, as every other tool of the project: a bad value names the flag, --help lists them.
@@ -83,6 +84,7 @@ Args parse(int argc, char** argv) {
     std::string traversal = "group";
     app.add_option("--traversal", traversal, "BVH traversal per cluster: group (32 lanes) or thread")->check(CLI::IsMember({"group", "thread"}))->capture_default_str();
     app.add_flag("--page-table", a.pageTable, "active clusters through the page table instead of dense flags");
+    app.add_flag("--half-gbuffer", a.halfGBuffer, "normal and albedo in RGBA16F instead of RGBA32F");
     app.add_flag("--5d", a.fiveD, "5D cluster keys (position and normal cone)");
     app.add_option("--normal-grid", a.normalGrid, "normal cells per cube face for 5D")->check(CLI::Range(1, 16))->capture_default_str();
     app.add_flag("--lighting-table", a.lightingTable, "lighting computations of exact, tiled, 3D and 5D clustering along the scene's camera path instead of timings");
@@ -152,6 +154,7 @@ int printLightingTable(const Args& args, const lw::Scene& scene, lw::gl45::Gl45C
     config3.tilePx = args.tile;
     config3.groupTraversal = args.groupTraversal;
     config3.pageTable = args.pageTable;
+    config3.halfGBuffer = args.halfGBuffer;
     lw::gl45::GpuClusterConfig config5 = config3;
     config5.normalGrid = args.normalGrid;
     auto three = lw::gl45::ClusteredDeferredRenderer::create(scene, error, config3);
@@ -219,6 +222,7 @@ int main(int argc, char** argv) {
     config.tilePx = args.tile;
     config.groupTraversal = args.groupTraversal;
     config.pageTable = args.pageTable;
+    config.halfGBuffer = args.halfGBuffer;
     if (args.fiveD) config.normalGrid = args.normalGrid;
     auto renderer = lw::gl45::ClusteredDeferredRenderer::create(scene, error, config);
     if (!renderer) {

@@ -334,8 +334,8 @@ bool ClusteredDeferredRenderer::ensureTargets(int width, int height, std::string
     width_ = width;
     height_ = height;
     gPosition_ = makeTexture(GL_RGBA32F, width, height);
-    gNormal_ = makeTexture(GL_RGBA32F, width, height);
-    gAlbedo_ = makeTexture(GL_RGBA32F, width, height);
+    gNormal_ = makeTexture(config_.halfGBuffer ? GL_RGBA16F : GL_RGBA32F, width, height);
+    gAlbedo_ = makeTexture(config_.halfGBuffer ? GL_RGBA16F : GL_RGBA32F, width, height);
     output_ = makeTexture(GL_RGBA32F, width, height);
     GLuint rb = 0;
     glCreateRenderbuffers(1, &rb);

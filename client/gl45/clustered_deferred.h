@@ -79,6 +79,9 @@ struct GpuClusterConfig {
     // grid. The per-cluster bit words stay dense (no page allocation on demand).
     bool pageTable = false;
     uint32_t pageClusters = 256;
+    // Normal and albedo in RGBA16F instead of RGBA32F (the position and depth stay 32-bit): a third less
+    // G-buffer to write where the fragment stage's output is what the pass costs.
+    bool halfGBuffer = false;
 };
 
 // Which meshes of the scene are transparent (the scene model has no opacity yet, so the caller says):
