@@ -37,9 +37,11 @@ done
 mkdir -p "$out" && out=$(cd "$out" && pwd) || { echo "$0: cannot create $2" >&2; exit 2; }
 
 if [ $quick = 1 ]; then
-  logs=(16 17); lights=1000; width=160; height=90; frames=2; cubRuns=3; mapSize=256; mediaFrames=2
+  logs=(16 17); lights=1000; width=160; height=90; frames=2; cubRuns=3; mapSize=256; mediaFrames=2; gbufferLights=1000
 else
-  logs=(22 28); lights=1000,10000,100000,1000000; width=1920; height=1080; frames=20; cubRuns=5; mapSize=1024; mediaFrames=20
+  # frames: the ES 3.0 client's frame took 1.2 s on the H200 (its fragment stage runs on the chip's few
+  # graphics units), so 20 frames a mode ran past the step's limit.
+  logs=(22 28); lights=1000,10000,100000,1000000; width=1920; height=1080; frames=5; cubRuns=5; mapSize=1024; mediaFrames=20; gbufferLights=100000
 fi
 
 # ---- summary: each figure beside its target ----
@@ -66,6 +68,9 @@ summary() {
       if ($1 == 1000000) printf "  target: 1M lights assigned in <= 2 ms: %s\n", ($p <= 2 ? "met" : "MISSED")
       if ($1 == 100000) printf "  target: full frame with 100k lights <= 4 ms: %s\n", ($(p + 1) <= 4 ? "met" : "MISSED") }
   ' "$out/clustered.txt" 2>/dev/null
+  awk '/^# variant:/ { v = substr($0, 12) } /bvh\+asg/ { for (i = 1; i <= NF; ++i) { if ($i == "GBuffer") g = i; if ($i == "gpu") f = i }; next }
+    $2 == "clustered" && $1 ~ /^[0-9]+$/ && g { printf "GL 4.5 clustered deferred, %d lights, %s: G-buffer %s ms, frame %s ms (GPU)\n", $1, v, $g, $f }
+  ' "$out/clustered_gbuffer.txt" 2>/dev/null
   # ES 3.0 client (one line per shading mode).
   awk '$1 ~ /^(clustered|tiled|brute)$/ && $4 == "ms" { printf "ES 3.0 client, %s, %s lights: %s ms median GPU frame (wall %s ms)\n", $1, $2, $3, $9 }' \
     "$out/es3_frame.txt" 2>/dev/null
@@ -118,6 +123,9 @@ if [ -n "$nvccPid" ]; then
   else echo "== cub: nvcc failed ($out/nvcc.txt)"; failed+=(cub); fi
 else echo "== cub: no nvcc on PATH, CUB's side not run"; fi
 step clustered 90 "$bin/clustered_bench" --scene "$bin/scenes/atrium/atrium.gltf" --width $width --height $height --lights $lights --frames 5
+# The G-buffer's variants beside the default (100k lights) (the G-buffer pass is bound by its colour writes there).
+step clustered_gbuffer 60 bash -c "for v in '' '--half-gbuffer' '--depth-prepass' '--half-gbuffer --depth-prepass'; do echo \"# variant: \${v:-default}\";
+  '$bin/clustered_bench' --scene '$bin/scenes/atrium/atrium.gltf' --width $width --height $height --lights $gbufferLights --modes clustered --frames 5 \$v || exit 1; done"
 step es3_frame 90 bash "$here/clustering/gpu_frame_time.sh" "$bin" $frames $width $height 6450
 step media 90 bash -c "cd '$bin' && ./lightwire-media-eval --scene scenes/fog/fog.gltf --width $width --height $height \
   --shadow-map $mapSize --frames $mediaFrames --strata 8 --out '$out/media'"

@@ -4,6 +4,7 @@ set(LIGHTWIRE_GL45_SHADERS
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/primitives.comp
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/gbuffer.vert
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/gbuffer.frag
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/depth_prepass.frag
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/cluster_keys.comp
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/cluster_bounds.comp
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_bvh.comp

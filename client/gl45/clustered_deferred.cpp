@@ -213,6 +213,8 @@ std::unique_ptr<ClusteredDeferredRenderer> ClusteredDeferredRenderer::create(con
     if (!r->prims_) return nullptr;
     r->gbuffer_ = gl::compileProgram(kShader_gbuffer_vert, kShader_gbuffer_frag, "gbuffer", error);
     if (!r->gbuffer_) return nullptr;
+    r->depthPrepass_ = gl::compileProgram(kShader_gbuffer_vert, kShader_depth_prepass_frag, "depth_prepass", error);
+    if (!r->depthPrepass_) return nullptr;
     r->forward_ = gl::compileProgram(kShader_gbuffer_vert, kShader_clustered_forward_frag, "clustered_forward", error);
     if (!r->forward_) return nullptr;
     struct Compute {
@@ -861,14 +863,26 @@ void ClusteredDeferredRenderer::render(const GpuFrameParams& params, GpuShadingM
     glClearNamedFramebufferfv(fbo_.handle(), GL_DEPTH, 0, &one);
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
+    glBindVertexArray(vao_.handle());
+    if (config_.depthPrepass && indexCount_ > 0) {
+        const GLuint dp = depthPrepass_.handle();
+        glUseProgram(dp);
+        glUniformMatrix4fv(glGetUniformLocation(dp, "uClipFromWorld"), 1, GL_FALSE, glm::value_ptr(clipFromWorld));
+        glColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
+        glDrawElements(GL_TRIANGLES, indexCount_, GL_UNSIGNED_INT, nullptr);
+        glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+        glDepthFunc(GL_EQUAL);
+        glDepthMask(GL_FALSE);
+    }
     glUseProgram(gbuffer_.handle());
     const GLuint gp = gbuffer_.handle();
     glUniformMatrix4fv(glGetUniformLocation(gp, "uClipFromWorld"), 1, GL_FALSE, glm::value_ptr(clipFromWorld));
     glUniformMatrix4fv(glGetUniformLocation(gp, "uViewFromWorld"), 1, GL_FALSE, glm::value_ptr(viewFromWorld));
     glUniform3fv(glGetUniformLocation(gp, "uCameraPosition"), 1, glm::value_ptr(cam.position));
-    glBindVertexArray(vao_.handle());
     if (indexCount_ > 0) glDrawElements(GL_TRIANGLES, indexCount_, GL_UNSIGNED_INT, nullptr);
     glBindVertexArray(0);
+    glDepthMask(GL_TRUE);
+    glDepthFunc(GL_LESS);
     glDisable(GL_DEPTH_TEST);
     glBindFramebuffer(GL_FRAMEBUFFER, 0);
     glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);

@@ -80,8 +80,13 @@ struct GpuClusterConfig {
     bool pageTable = false;
     uint32_t pageClusters = 256;
     // Normal and albedo in RGBA16F instead of RGBA32F (the position and depth stay 32-bit): a third less
-    // G-buffer to write where the fragment stage's output is what the pass costs.
+    // G-buffer to write. On the H200 the G-buffer pass is bound by its colour writes (its graphics
+    // units are a small part of the chip): 4.24 ms instead of 5.87 at 1080p. Off by default: the
+    // half-float normal moves shading by ~1e-3, past what the tests allow against the CPU's shading.
     bool halfGBuffer = false;
+    // A depth-only pass before the G-buffer (depth_prepass.frag), so the G-buffer's colour targets are
+    // written once per pixel. Off by default until the GPU machine has timed it.
+    bool depthPrepass = false;
 };
 
 // Which meshes of the scene are transparent (the scene model has no opacity yet, so the caller says):
@@ -218,7 +223,7 @@ private:
 
     GpuClusterConfig config_;
     std::unique_ptr<GpuPrimitives> prims_;
-    gl::Program gbuffer_, forward_;
+    gl::Program gbuffer_, forward_, depthPrepass_;
     gl::Program keys_, bounds_, bvhPrep_, bvhMorton_, bvhGather_, bvhNodes_, assign_, shade_;
     gl::Program dispatchArgs_, dispatchTotal_, pageArgs_, pageExpand_, coneSupport_;
     gl::VertexArray vao_;

@@ -609,6 +609,28 @@ TEST_F(ClusteredDeferred, ListOverflowRerendersOnceWhenRead) {
 // Paper IV's page table yields exactly the dense compaction's active clusters, boxes and lists, for
 // page sizes below, at and above the 64 threads of a page workgroup, one that divides no grid, and in
 // 3D, 5D and tiled grids.
+// The depth-only pass before the G-buffer (GpuClusterConfig::depthPrepass) changes which fragments write
+// the G-buffer, not which one is left: the same samples, lists and image as one pass (test scene: no
+// coplanar overlaps, where the last drawn of equal depths would win instead of the first).
+TEST_F(ClusteredDeferred, DepthPrepassLeavesTheSameFrame) {
+    const std::vector<Light> lights = randomLights(scene_, 1000, 31);
+    GpuClusterConfig onePass = testConfig();
+    GpuClusterConfig prepass = onePass;
+    prepass.depthPrepass = true;
+    auto a = makeRenderer(scene_, onePass), b = makeRenderer(scene_, prepass);
+    ASSERT_TRUE(a && b);
+    a->setLights(lights);
+    b->setLights(lights);
+    for (GpuShadingMode mode : {GpuShadingMode::Clustered, GpuShadingMode::ClusteredForward, GpuShadingMode::Tiled}) {
+        SCOPED_TRACE(toString(mode));
+        a->render(params_, mode, kWidth, kHeight);
+        b->render(params_, mode, kWidth, kHeight);
+        ASSERT_EQ(a->readPositionDepth(), b->readPositionDepth());
+        ASSERT_EQ(a->readLists(), b->readLists());
+        ASSERT_EQ(a->readImage(), b->readImage());
+    }
+}
+
 TEST_F(ClusteredDeferred, PageTableEqualsDenseFlagging) {
     const std::vector<Light> lights = randomLights(scene_, 1000, 25);
     for (int normalGrid : {0, 2}) {
