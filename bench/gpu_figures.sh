@@ -76,20 +76,25 @@ summary() {
     "$out/es3_frame.txt" 2>/dev/null
   awk '$1 == "clustered" && $4 == "ms" { printf "ES 3.0 client, clustered, --slice-depth 1 (cube slices): %s ms median GPU frame (wall %s ms)\n", $3, $9 }' \
     "$out/es3_frame_cube_slices.txt" 2>/dev/null
-  # Light volumes against ray marching at equal time (log-log interpolation of ray marching's error).
-  awk -F, -v map="$mapSize" '
+  # Light volumes against ray marching at equal time (log-log interpolation of ray marching's error), by
+  # the error against the reference (whose own noise bounds it at large sizes) and against the
+  # 4,096-step march of the same shadow map (rel_l1_vs_shadowmap: what the two methods approximate).
+  for metric in rel_l1 rel_l1_vs_shadowmap; do
+  awk -F, -v map="$mapSize" -v metric="$metric" '
     NR == 1 { for (i = 1; i <= NF; ++i) col[$i] = i; next }
-    { m = $(col["method"]); t = $(col["ms"]); e = $(col["rel_l1"]) }
+    { m = $(col["method"]); t = $(col["ms"]); e = $(col[metric]) }
     m == "lightvolume" { lt = t; le = e }
     m == "raymarch" { n++; rt[n] = t; re[n] = e; rs[n] = $(col["steps"]) }
-    END { if (lt == "") { print "light volume: not measured"; exit }
-      printf "light volume (shadow map %s): %.3f ms, rel. L1 %.4f   target <= 1 ms: %s\n", map, lt, le, (lt <= 1 ? "met" : "MISSED")
+    END { if (lt == "") { if (metric == "rel_l1") print "light volume: not measured"; exit }
+      against = metric == "rel_l1" ? "the reference" : "the 4096-step march"
+      if (metric == "rel_l1") printf "light volume (shadow map %s): %.3f ms, rel. L1 %.4f   target <= 1 ms: %s\n", map, lt, le, (lt <= 1 ? "met" : "MISSED")
       for (i = 1; i < n; ++i) for (j = i + 1; j <= n; ++j) if (rt[j] < rt[i]) { x = rt[i]; rt[i] = rt[j]; rt[j] = x; x = re[i]; re[i] = re[j]; re[j] = x }
       for (i = 1; i < n; ++i) if (rt[i] <= lt && lt <= rt[i + 1] && rt[i] > 0 && rt[i + 1] > rt[i]) {
         w = (log(lt) - log(rt[i])) / (log(rt[i + 1]) - log(rt[i])); eq = exp(log(re[i]) + w * (log(re[i + 1]) - log(re[i])))
-        printf "  ray marching at equal time: rel. L1 %.4f, %.1fx the light volume'"'"'s   target >= 4x: %s\n", eq, eq / le, (eq / le >= 4 ? "met" : "MISSED"); exit }
-      printf "  equal time: the light volume'"'"'s %.3f ms lies outside the ray-marching sweep (%.3f ... %.3f ms)\n", lt, rt[1], rt[n] }
+        printf "  ray marching at equal time, against %s: rel. L1 %.4f, %.1fx the light volume'"'"'s (%.4f)   target >= 4x: %s\n", against, eq, eq / le, le, (eq / le >= 4 ? "met" : "MISSED"); exit }
+      printf "  equal time, against %s: the light volume'"'"'s %.3f ms lies outside the ray-marching sweep (%.3f ... %.3f ms)\n", against, lt, rt[1], rt[n] }
   ' <(sed 's/"[^"]*"/device/g' "$out/media/media_eval.csv" 2>/dev/null)
+  done
   for t in primitives_test clustered_test; do
     [ -f "$out/$t.txt" ] && echo "$t: $(grep -E '^\[  (PASSED|FAILED)  \]' "$out/$t.txt" | tr '\n' ' ')"
   done

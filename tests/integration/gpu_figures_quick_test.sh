@@ -23,6 +23,7 @@ done
 for mode in clustered tiled brute; do expect "^ES 3.0 client, $mode, [0-9]+ lights: [0-9.]+ ms median GPU frame"; done
 expect '^ES 3.0 client, clustered, --slice-depth 1 \(cube slices\): [0-9.]+ ms median GPU frame'
 expect '^light volume \(shadow map 256\): [0-9.]+ ms, rel. L1 [0-9.]+'
-expect '^  (ray marching at equal time|equal time: )'
+expect '^  (ray marching at equal time|equal time), against the reference: '
+expect '^  (ray marching at equal time|equal time), against the 4096-step march: '
 [ $status = 0 ] && echo "summary complete"
 exit $status
