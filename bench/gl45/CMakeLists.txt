@@ -12,3 +12,8 @@ target_link_libraries(clustered_bench PRIVATE lightwire_gl45 lightwire_shared CL
 add_executable(clustered_bench_osmesa clustered_bench.cpp)
 target_compile_definitions(clustered_bench_osmesa PRIVATE LW_GL_OSMESA)
 target_link_libraries(clustered_bench_osmesa PRIVATE lightwire_gl45_osmesa CLI11::CLI11 lightwire_warnings)
+
+# gl45_bandwidth_bench: the GB/s GL 4.5 compute streams by access pattern (tile order, lane layout, buffer
+# storage flags): the yardstick of gl45_primitives_bench's rows.
+add_executable(gl45_bandwidth_bench gl45_bandwidth_bench.cpp)
+target_link_libraries(gl45_bandwidth_bench PRIVATE lightwire_gl45 CLI11::CLI11 fmt::fmt lightwire_warnings)

@@ -38,6 +38,7 @@ struct Args {
     std::string ops = "copy,compact,scan,sort,sortkv";
     lw::gl45::PrimitivesOptions options;
     bool verify = false;
+    bool directUpload = false;
 };
 
 // Flags through CLI11, as every other tool of the project: a bad value names the flag, --help lists them.
@@ -64,6 +65,9 @@ Args parse(int argc, char** argv) {
     app.add_option("--radix-bits", a.options.radixBitsPerPass, "digit width of one radix pass")->check(CLI::IsMember({4u, 8u}))->capture_default_str();
     app.add_flag("--shared", a.options.forceSharedMemory, "shared-memory workgroup scans even where subgroup arithmetic exists");
     app.add_flag("--verify", a.verify, "check every result against the CPU (slow for large inputs)");
+    app.add_flag("--direct-upload", a.directUpload,
+                 "upload inputs with glBufferSubData straight into the buffers the primitives read (default: into a "
+                 "staging buffer, then a GPU copy, so that the driver keeps the working buffers where it put them)");
     try {
         app.parse(argc, argv);
         if (a.maxLog2 != 0 && a.maxLog2 < a.minLog2) throw CLI::ValidationError("--max-log2", "below --min-log2");
@@ -135,7 +139,7 @@ int main(int argc, char** argv) {
     std::printf("context: %s\nprimitives: %s\n", ctx->description().c_str(), prims->description().c_str());
 
     // The largest N that fits: the SSBO binding limit, and (NVIDIA) free memory for in + out + the sort's
-    // ping-pong keys and values + a pristine copy of the keys: 6 buffers of N.
+    // ping-pong keys and values + a pristine copy of the keys + the upload staging buffer: 7 buffers of N.
     int maxLog2 = args.maxLog2;
     if (maxLog2 == 0) {
         // Software rasterisers (CI) would take minutes per row past 2^22.
@@ -144,7 +148,7 @@ int main(int argc, char** argv) {
         if (ctx->hasExtension("GL_NVX_gpu_memory_info")) {
             GLint freeKiB = 0;
             glGetIntegerv(kNvxAvailableVidmemKiB, &freeKiB);
-            while (maxLog2 > args.minLog2 && 6.0 * 4.0 * double(size_t(1) << maxLog2) > 0.9 * 1024.0 * freeKiB)
+            while (maxLog2 > args.minLog2 && 7.0 * 4.0 * double(size_t(1) << maxLog2) > 0.9 * 1024.0 * freeKiB)
                 --maxLog2;
         }
     }
@@ -153,6 +157,18 @@ int main(int argc, char** argv) {
 
     const size_t maxN = size_t(1) << maxLog2;
     Buffer a = makeBuffer(maxN), b = makeBuffer(maxN), pristine = makeBuffer(maxN);
+    Buffer staging = args.directUpload ? Buffer() : makeBuffer(maxN);
+    // Inputs reach the GPU through `staging` and a device copy: NVIDIA's driver may move a buffer that
+    // takes large CPU uploads to system memory, or shadow it, which the timed kernels then pay for.
+    auto upload = [&](const Buffer& to, const std::vector<uint32_t>& host) {
+        const auto bytes = GLsizeiptr(host.size() * 4);
+        if (args.directUpload) {
+            glNamedBufferSubData(to.handle(), 0, bytes, host.data());
+            return;
+        }
+        glNamedBufferSubData(staging.handle(), 0, bytes, host.data());
+        glCopyNamedBufferSubData(staging.handle(), to.handle(), 0, 0, bytes);
+    };
     Buffer values = wants(args, "sortkv") ? makeBuffer(maxN) : Buffer();
     Buffer count = makeBuffer(4);
     std::mt19937 rng(1234);
@@ -171,7 +187,7 @@ int main(int argc, char** argv) {
             // 50 % kept: zero or a nonzero key, at random.
             std::vector<uint32_t> host(n);
             for (auto& x : host) x = (rng() & 1u) != 0 ? (rng() | 1u) : 0u;
-            glNamedBufferSubData(a.handle(), 0, GLsizeiptr(n * 4), host.data());
+            upload(a, host);
             const size_t kept = size_t(std::count_if(host.begin(), host.end(), [](uint32_t x) { return x != 0; }));
             const double ms = timeGpu(args.runs, [] {}, [&] { prims->compact(a, b, n32, nullptr, count, 0); });
             row("compact 50%", n, ms, 4.0 * double(n + kept), prims->temporaryBytes(lw::gl45::GpuPrimitives::Op::Compact, n32));
@@ -193,7 +209,7 @@ int main(int argc, char** argv) {
         if (wants(args, "scan")) {
             std::vector<uint32_t> host(n);
             for (auto& x : host) x = rng() & 0xffu;
-            glNamedBufferSubData(a.handle(), 0, GLsizeiptr(n * 4), host.data());
+            upload(a, host);
             const double ms = timeGpu(args.runs, [] {}, [&] { prims->exclusiveScan(a, b, n32); });
             row("exclusive scan", n, ms, 8.0 * double(n), prims->temporaryBytes(lw::gl45::GpuPrimitives::Op::Scan, n32));
             if (args.verify) {
@@ -215,7 +231,7 @@ int main(int argc, char** argv) {
             if (!wants(args, kv ? "sortkv" : "sort")) continue;
             std::vector<uint32_t> host(n);
             for (auto& x : host) x = rng();
-            glNamedBufferSubData(pristine.handle(), 0, GLsizeiptr(n * 4), host.data());
+            upload(pristine, host);
             const double ms = timeGpu(
                 args.runs,
                 [&] { glCopyNamedBufferSubData(pristine.handle(), a.handle(), 0, 0, GLsizeiptr(n * 4)); },

@@ -242,6 +242,12 @@ void main() {
 // Steps 2 and 3 of the scan: chunk g is scanned tile by tile, carrying the running sum; partials[g]
 // (the scanned chunk totals) is the chunk's start. With P = 1 and the partials buffer bound as input
 // and output this is step 2 itself: each thread reads its items before it overwrites them.
+// The scanned tile goes out through shared memory, consecutive threads on consecutive words: each
+// thread's own ITEMS words are 16 words apart from its neighbour's, and stores in that pattern ran at
+// two thirds of a coalesced copy's bandwidth on an H100 (gl45_bandwidth_bench, "blocked" copy), while
+// the same loads cost next to nothing.
+#define SCAN_PADDED(e) ((e) + ((e) >> 5))  // one pad word per 32: both the row and the column walk are free of bank conflicts
+shared uint sOut[SCAN_PADDED(TILE)];
 void main() {
     uint g = gl_WorkGroupID.x;
     uint t = gl_LocalInvocationID.x;
@@ -262,13 +268,13 @@ void main() {
             o[j] = inclusive ? prefix + x : prefix;
             prefix += x;
         }
-        uint i0 = tile * TILE + t * ITEMS;
-        if (i0 + ITEMS <= uN) {
-            for (uint j = 0u; j < ITEMS / 4; ++j)
-                outKeys4[(i0 >> 2) + j] = uvec4(o[4 * j], o[4 * j + 1], o[4 * j + 2], o[4 * j + 3]);
-        } else {
-            for (uint j = 0u; j < ITEMS; ++j)
-                if (i0 + j < uN) outKeys[i0 + j] = o[j];
+        // (blockExclusiveScan's barriers also end the previous tile's reads of sOut)
+        for (uint j = 0u; j < ITEMS; ++j) sOut[SCAN_PADDED(t * ITEMS + j)] = o[j];
+        barrier();
+        uint first = tile * TILE;
+        for (uint j = 0u; j < ITEMS; ++j) {
+            uint q = j * WG + t;
+            if (first + q < uN) outKeys[first + q] = sOut[SCAN_PADDED(q)];
         }
         running += tileTotal;
     }
