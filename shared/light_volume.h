@@ -3,6 +3,8 @@
 // (client/media/volumetric_renderer.*) and the ES 3.0 one (client/gl/es3_light_volumes.*), so that both
 // draw the same volume: the spot light's shadow-map frame and the index buffer of the closed grid-plus-
 // fan surface whose vertices the light_volume.vert shaders place from gl_VertexID and the shadow map.
+// (The GL 4.5 renderer's dynamic tessellation draws the same surface from patches instead:
+// client/media/shaders/light_volume.tesc.)
 #include <cstdint>
 #include <vector>
 

@@ -12,12 +12,16 @@ namespace lw::gl {
 namespace {
 
 constexpr GLenum kComputeShader = 0x91B9;  // GL_COMPUTE_SHADER: GL 4.3 / ES 3.1, same value in both
+constexpr GLenum kTessControlShader = 0x8E88;     // GL_TESS_CONTROL_SHADER: GL 4.0 / ES 3.2
+constexpr GLenum kTessEvaluationShader = 0x8E87;  // GL_TESS_EVALUATION_SHADER
 
 const char* stageName(GLenum stage) {
     switch (stage) {
         case GL_VERTEX_SHADER: return "vertex";
         case GL_FRAGMENT_SHADER: return "fragment";
         case kComputeShader: return "compute";
+        case kTessControlShader: return "tessellation control";
+        case kTessEvaluationShader: return "tessellation evaluation";
         default: return "unknown-stage";
     }
 }
@@ -108,6 +112,28 @@ Program compileComputeProgram(const std::string& computeSource, const std::strin
     Shader cs = compileStage(kComputeShader, computeSource, debugName, error);
     if (!cs) return {};
     return link({cs.handle()}, debugName, error);
+}
+
+Program compileTessellationProgram(const std::string& vertexSource, const std::string& controlSource,
+                                   const std::string& evaluationSource, const std::string& fragmentSource,
+                                   const std::string& debugName, std::string& error) {
+    error.clear();
+    const int version = currentVersion();
+    if (currentIsEs() ? version < 32 : version < 40) {
+        error = fmt::format("program '{}': the current context ({}) has no tessellation shaders; desktop GL 4.0+ or "
+                            "ES 3.2 is needed",
+                            debugName, reinterpret_cast<const char*>(glGetString(GL_VERSION)));
+        return {};
+    }
+    Shader vs = compileStage(GL_VERTEX_SHADER, vertexSource, debugName, error);
+    if (!vs) return {};
+    Shader tcs = compileStage(kTessControlShader, controlSource, debugName, error);
+    if (!tcs) return {};
+    Shader tes = compileStage(kTessEvaluationShader, evaluationSource, debugName, error);
+    if (!tes) return {};
+    Shader fs = compileStage(GL_FRAGMENT_SHADER, fragmentSource, debugName, error);
+    if (!fs) return {};
+    return link({vs.handle(), tcs.handle(), tes.handle(), fs.handle()}, debugName, error);
 }
 
 GLint uniformLocation(const Program& program, const char* name) {

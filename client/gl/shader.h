@@ -18,6 +18,12 @@ Program compileProgram(const std::string& vertexSource, const std::string& fragm
 Program compileComputeProgram(const std::string& computeSource, const std::string& debugName,
                               std::string& error);
 
+// Vertex + tessellation control + tessellation evaluation + fragment program: desktop GL 4.0+ or ES 3.2;
+// on an older context the check fails with a clear error naming it.
+Program compileTessellationProgram(const std::string& vertexSource, const std::string& controlSource,
+                                   const std::string& evaluationSource, const std::string& fragmentSource,
+                                   const std::string& debugName, std::string& error);
+
 // Uniform location by name, logging (once per call) when the name is not an active uniform: a typo'd or
 // optimised-away uniform is the most common silent GL bug.
 GLint uniformLocation(const Program& program, const char* name);

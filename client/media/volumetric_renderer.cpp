@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <tuple>
 
 #include <fmt/format.h>
 #include <glm/gtc/matrix_transform.hpp>
@@ -21,6 +22,15 @@ constexpr float kNoSurface = 1e30f;
 std::string withAirlight(const char* fragmentBody) {
     return std::string("#version 450 core\n") + kShader_airlight_glsl + "\n" + fragmentBody;
 }
+// The stages that place light-volume grid vertices share light_volume_grid.glsl (and the patch width).
+std::string withGrid(const char* body, int patchCells) {
+    return fmt::format("#version 450 core\n#define PATCH_CELLS {}\n{}\n{}", patchCells, kShader_light_volume_grid_glsl, body);
+}
+// The grid the dynamic tessellation draws: `n` vertices rounded up to whole patches.
+int patchAlignedGridSize(int n, int patchCells) {
+    const int cells = std::max(n - 1, 1);
+    return (cells + patchCells - 1) / patchCells * patchCells + 1;
+}
 
 gl::Texture createTexture2D(GLenum format, int width, int height) {
     GLuint name = 0;
@@ -33,16 +43,19 @@ gl::Texture createTexture2D(GLenum format, int width, int height) {
     return gl::Texture(name);
 }
 
-bool createDistanceTarget(int width, int height, gl::Texture& color, gl::Renderbuffer& depth, gl::Framebuffer& fbo) {
+// `stencil`: depth and stencil in one buffer (the camera's: the light volume counts hidden boundaries in
+// its stencil against its depth).
+bool createDistanceTarget(int width, int height, gl::Texture& color, gl::Renderbuffer& depth, gl::Framebuffer& fbo,
+                          bool stencil = false) {
     color = createTexture2D(GL_R32F, width, height);
     GLuint rb = 0;
     glCreateRenderbuffers(1, &rb);
-    glNamedRenderbufferStorage(rb, GL_DEPTH_COMPONENT32F, width, height);
+    glNamedRenderbufferStorage(rb, stencil ? GL_DEPTH32F_STENCIL8 : GL_DEPTH_COMPONENT32F, width, height);
     depth = gl::Renderbuffer(rb);
     GLuint fb = 0;
     glCreateFramebuffers(1, &fb);
     glNamedFramebufferTexture(fb, GL_COLOR_ATTACHMENT0, color.handle(), 0);
-    glNamedFramebufferRenderbuffer(fb, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, rb);
+    glNamedFramebufferRenderbuffer(fb, stencil ? GL_DEPTH_STENCIL_ATTACHMENT : GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, rb);
     fbo = gl::Framebuffer(fb);
     return glCheckNamedFramebufferStatus(fb, GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
 }
@@ -69,6 +82,15 @@ std::unique_ptr<VolumetricRenderer> VolumetricRenderer::create(const Scene& scen
         error = fmt::format("light-volume grid size {} must lie in 2..4096", gridSize);
         return nullptr;
     }
+    const int patchCells = settings.tessellationPatchCells;
+    if (patchCells != 4 && patchCells != 8 && patchCells != 16 && patchCells != 32) {
+        error = fmt::format("light-volume tessellation patch of {} cells: expected 4, 8, 16 or 32", patchCells);
+        return nullptr;
+    }
+    if (!(settings.tessellationTolerance >= 0.0f)) {
+        error = fmt::format("light-volume tessellation tolerance {} must be >= 0", settings.tessellationTolerance);
+        return nullptr;
+    }
     if (!scene.medium->isotropic())
         log::warn("{}: medium phase g = {}: the LightVolume pass is approximate, rendered isotropic, because the "
                   "closed-form airlight (Sun et al. 2005, Paper II) assumes isotropic scattering (so does the LPV's "
@@ -81,12 +103,15 @@ std::unique_ptr<VolumetricRenderer> VolumetricRenderer::create(const Scene& scen
 
     r->distanceProgram_ = gl::compileProgram(kShader_scene_vert, kShader_distance_frag, "scene.vert+distance.frag", error);
     if (!r->distanceProgram_) return nullptr;
-    r->lightVolumeProgram_ = gl::compileProgram(kShader_light_volume_vert, withAirlight(kShader_light_volume_frag),
+    r->lightVolumeProgram_ = gl::compileProgram(withGrid(kShader_light_volume_vert, settings.tessellationPatchCells), withAirlight(kShader_light_volume_frag),
                                                 "light_volume.vert+light_volume.frag", error);
     if (!r->lightVolumeProgram_) return nullptr;
     r->rayMarchProgram_ = gl::compileProgram(kShader_fullscreen_vert, withAirlight(kShader_ray_march_frag),
                                              "fullscreen.vert+ray_march.frag", error);
     if (!r->rayMarchProgram_) return nullptr;
+    r->surfaceProgram_ = gl::compileProgram(kShader_fullscreen_vert, withAirlight(kShader_light_volume_surface_frag),
+                                            "fullscreen.vert+light_volume_surface.frag", error);
+    if (!r->surfaceProgram_) return nullptr;
 
     // Opaque geometry, positions only: both distance passes need nothing else.
     std::vector<glm::vec3> positions;
@@ -97,11 +122,10 @@ std::unique_ptr<VolumetricRenderer> VolumetricRenderer::create(const Scene& scen
         for (uint32_t i : m.indices) indices.push_back(base + i);
     }
     static_assert(sizeof(glm::vec3) == 12, "tightly packed vec3 positions");
-    GLuint names[3] = {};
-    glCreateBuffers(3, names);
+    GLuint names[2] = {};
+    glCreateBuffers(2, names);
     r->sceneVertices_ = gl::Buffer(names[0]);
     r->sceneIndices_ = gl::Buffer(names[1]);
-    r->gridIndices_ = gl::Buffer(names[2]);
     glNamedBufferStorage(names[0], GLsizeiptr(std::max<size_t>(positions.size(), 1) * 12), positions.empty() ? nullptr : positions.data(), 0);
     glNamedBufferStorage(names[1], GLsizeiptr(std::max<size_t>(indices.size(), 1) * 4), indices.empty() ? nullptr : indices.data(), 0);
     r->sceneIndexCount_ = GLsizei(indices.size());
@@ -117,13 +141,7 @@ std::unique_ptr<VolumetricRenderer> VolumetricRenderer::create(const Scene& scen
     glVertexArrayAttribBinding(vaos[0], 0, 0);
     glVertexArrayElementBuffer(vaos[0], names[1]);
 
-    // The light volume's grid is the same for every light of this shadow-map size: one index buffer;
-    // the vertices come from gl_VertexID and the shadow map (light_volume.vert).
-    const std::vector<uint32_t> grid = lightVolumeIndices(gridSize);
-    r->gridSize_ = gridSize;
-    glNamedBufferStorage(names[2], GLsizeiptr(grid.size() * 4), grid.data(), 0);
-    r->indexCount_ = GLsizei(grid.size());
-    glVertexArrayElementBuffer(vaos[1], names[2]);
+    if (!r->ensureLightVolumeMesh(error)) return nullptr;
 
     for (uint32_t i : marked) {
         Volume v;
@@ -144,14 +162,121 @@ std::unique_ptr<VolumetricRenderer> VolumetricRenderer::create(const Scene& scen
 
 size_t VolumetricRenderer::gpuBytes() const {
     const size_t n = size_t(settings_.shadowMapSize);
-    return sceneBytes_ + size_t(indexCount_) * 4 + volumes_.size() * n * n * 8 + size_t(sceneWidth_) * sceneHeight_ * 8;
+    return sceneBytes_ + size_t(indexCount_) * 4 + size_t(patches_) * size_t(patches_) * 4 + volumes_.size() * n * n * 8 +
+           size_t(sceneWidth_) * sceneHeight_ * 8;
+}
+
+// The light volume's mesh is the same for every light of this shadow-map size: the fixed grid's index
+// buffer (the whole grid plus the apex fan), or for dynamic tessellation one level per patch; vertices
+// come from gl_VertexID / gl_TessCoord and the shadow map (light_volume_grid.glsl).
+bool VolumetricRenderer::ensureLightVolumeMesh(std::string& error) {
+    const int base = settings_.lightVolumeGridSize > 0 ? settings_.lightVolumeGridSize : settings_.shadowMapSize;
+    const bool dynamic = settings_.dynamicTessellation;
+    const int cells = settings_.tessellationPatchCells;
+    const int n = dynamic ? patchAlignedGridSize(base, cells) : base;
+    if (n == meshGridSize_ && dynamic == meshDynamic_) return true;
+    if (dynamic && !tessProgram_) {
+        tessProgram_ = gl::compileTessellationProgram(kShader_light_volume_patch_vert, withGrid(kShader_light_volume_tesc, cells),
+                                                      withGrid(kShader_light_volume_tese, cells), withAirlight(kShader_light_volume_frag),
+                                                      "light_volume_patch.vert+.tesc+.tese+light_volume.frag", error);
+        if (!tessProgram_) return false;
+        levelsProgram_ = gl::compileComputeProgram(withGrid(kShader_light_volume_levels_comp, cells), "light_volume_levels.comp", error);
+        if (!levelsProgram_) return false;
+        // Mesa's llvmpipe (CI) mixes up the patches of one large tessellated draw (64 patches at full
+        // level already lose some and repeat others: LightVolumeSurfaceIsClosed caught it); 16 a draw
+        // keeps it right there. Other drivers get the patches in one draw.
+        const std::string renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
+        patchesPerDraw_ = renderer.find("llvmpipe") != std::string::npos ? 16 : 0;
+    }
+    GLuint name = 0;
+    gridIndices_ = gl::Buffer();
+    levels_ = gl::Buffer();
+    indexCount_ = 0;
+    patches_ = 0;
+    if (dynamic) {
+        patches_ = (n - 1) / cells;
+        glCreateBuffers(1, &name);
+        glNamedBufferStorage(name, GLsizeiptr(size_t(patches_) * size_t(patches_) * 4), nullptr, 0);
+        levels_ = gl::Buffer(name);
+    } else {
+        const std::vector<uint32_t> indices = lightVolumeIndices(n);
+        glCreateBuffers(1, &name);
+        glNamedBufferStorage(name, GLsizeiptr(indices.size() * 4), indices.data(), 0);
+        gridIndices_ = gl::Buffer(name);
+        glVertexArrayElementBuffer(gridVao_.handle(), name);
+        indexCount_ = GLsizei(indices.size());
+    }
+    gridSize_ = meshGridSize_ = n;
+    meshDynamic_ = dynamic;
+    if (const GLenum e = glGetError(); e != GL_NO_ERROR) {
+        error = fmt::format("light-volume mesh for a {}x{} grid: GL error 0x{:x}", n, n, e);
+        return false;
+    }
+    return true;
+}
+
+bool VolumetricRenderer::setDynamicTessellation(bool on, std::string& error) {
+    error.clear();
+    const bool before = settings_.dynamicTessellation;
+    settings_.dynamicTessellation = on;
+    if (ensureLightVolumeMesh(error)) return true;
+    settings_.dynamicTessellation = before;
+    return false;
+}
+
+// The level pass of one light (light_volume_levels.comp): needs the grid uniforms of setLightUniforms
+// and the light's frame on levelsProgram_ already.
+void VolumetricRenderer::computeTessellationLevels(const Volume& v) {
+    const GLuint p = levelsProgram_.handle();
+    // An unoccluded block lies on the far sphere; flattened, its triangles sag by up to 1 - cos(theta)
+    // of the radius, theta its angular diameter. The disk map moves a point by at most (1.27 + 0.79)
+    // per unit of the square along a diagonal, the tangent plane turns that into at most tan(outer)
+    // radians, so an s-cell block spans theta <= tan(outer) * 4.44 s / (N - 1); the far sphere sits at
+    // kLightVolumeFarSlack times the range, so 1 - cos(theta) <= 1 - 1 / slack keeps the sag above it.
+    const float tanOuter = spotShadowFrame(v.light).tanOuter;
+    const double maxTheta = std::acos(1.0 / double(kLightVolumeFarSlack));
+    const double cells = maxTheta * double(gridSize_ - 1) / (4.44 * std::max(double(tanOuter), 1e-6));
+    int farFlat = 1;
+    while (farFlat * 2 <= settings_.tessellationPatchCells && double(farFlat * 2) <= cells) farFlat *= 2;
+    farFlatCells_ = farFlat;
+    glProgramUniform1i(p, loc(p, "uPatches"), patches_);
+    glProgramUniform1f(p, loc(p, "uTolerance"), settings_.tessellationTolerance);
+    glProgramUniform1i(p, loc(p, "uFarFlatCells"), farFlat);
+    glUseProgram(p);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, levels_.handle());
+    glDispatchCompute(GLuint(patches_), GLuint(patches_), 1);
 }
 
 bool VolumetricRenderer::ensureSceneTarget(int width, int height) {
     if (width == sceneWidth_ && height == sceneHeight_ && sceneFramebuffer_) return true;
     sceneWidth_ = width;
     sceneHeight_ = height;
-    return createDistanceTarget(width, height, sceneDistance_, sceneDepth_, sceneFramebuffer_);
+    volumeFramebuffer_ = gl::Framebuffer();  // it holds the old depth-stencil buffer
+    return createDistanceTarget(width, height, sceneDistance_, sceneDepth_, sceneFramebuffer_, true);
+}
+
+// A framebuffer with the target's colour attachment and the camera's depth-stencil buffer, for the
+// hidden-boundary count; 0 where the target's attachment cannot be shared (the default framebuffer),
+// and then every boundary is shaded.
+GLuint VolumetricRenderer::volumeFramebuffer(GLuint targetFramebuffer) {
+    if (targetFramebuffer == 0 || !sceneDepth_) return 0;
+    GLint type = GL_NONE, name = 0, level = 0;
+    glGetNamedFramebufferAttachmentParameteriv(targetFramebuffer, GL_COLOR_ATTACHMENT0, GL_FRAMEBUFFER_ATTACHMENT_OBJECT_TYPE, &type);
+    if (type != GL_TEXTURE && type != GL_RENDERBUFFER) return 0;
+    glGetNamedFramebufferAttachmentParameteriv(targetFramebuffer, GL_COLOR_ATTACHMENT0, GL_FRAMEBUFFER_ATTACHMENT_OBJECT_NAME, &name);
+    if (type == GL_TEXTURE)
+        glGetNamedFramebufferAttachmentParameteriv(targetFramebuffer, GL_COLOR_ATTACHMENT0, GL_FRAMEBUFFER_ATTACHMENT_TEXTURE_LEVEL, &level);
+    if (volumeFramebuffer_ && volumeTarget_ == std::make_tuple(GLenum(type), GLuint(name), level)) return volumeFramebuffer_.handle();
+    GLuint fb = 0;
+    glCreateFramebuffers(1, &fb);
+    gl::Framebuffer framebuffer(fb);
+    if (type == GL_TEXTURE) glNamedFramebufferTexture(fb, GL_COLOR_ATTACHMENT0, GLuint(name), level);
+    else glNamedFramebufferRenderbuffer(fb, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, GLuint(name));
+    glNamedFramebufferRenderbuffer(fb, GL_DEPTH_STENCIL_ATTACHMENT, GL_RENDERBUFFER, sceneDepth_.handle());
+    if (glCheckNamedFramebufferStatus(fb, GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) return 0;  // e.g. a size mismatch
+    volumeFramebuffer_ = std::move(framebuffer);
+    volumeTarget_ = std::make_tuple(GLenum(type), GLuint(name), level);
+    return fb;
 }
 
 void VolumetricRenderer::renderSceneDistance(const Camera& camera, int width, int height) {
@@ -228,29 +353,139 @@ void beginAdditivePass(GLuint targetFramebuffer, int width, int height) {
 }
 
 void VolumetricRenderer::renderLightVolumes(const Camera& camera, GLuint targetFramebuffer, int width, int height) {
-    beginAdditivePass(targetFramebuffer, width, height);
-    // No near/far clipping: a boundary between the eye and the near plane (eye just inside or outside
-    // the lit volume) must still produce its fragment; clamping only changes window depth, unused here.
-    glEnable(GL_DEPTH_CLAMP);
-    const GLuint p = lightVolumeProgram_.handle();
-    glUseProgram(p);
     const glm::mat4 clip = camera.clipFromView(float(width) / float(height)) * camera.viewFromWorld();
-    glProgramUniformMatrix4fv(p, loc(p, "uClipFromWorld"), 1, GL_FALSE, glm::value_ptr(clip));
-    glProgramUniform3fv(p, loc(p, "uEye"), 1, glm::value_ptr(camera.position));
-    glProgramUniform1i(p, loc(p, "uGridSize"), gridSize_);
-    glProgramUniform1i(p, loc(p, "uSceneDistance"), 0);
-    glProgramUniform1i(p, loc(p, "uShadowDistance"), 1);
-    glBindTextureUnit(0, sceneDistance_.handle());
-    glBindVertexArray(gridVao_.handle());
-    for (const Volume& v : volumes_) {
+    drawLightVolumes(clip, camera.position, targetFramebuffer, width, height, nullptr, nullptr);
+}
+
+std::vector<glm::vec3> VolumetricRenderer::captureLightVolume(size_t i) {
+    if (i >= volumes_.size()) return {};
+    Capture capture;
+    // Tessellated: a patch at inner level L with outer levels o_e makes 2 (L-2)^2 + sum_e (o_e + L - 2)
+    // triangles at most, and a fan patch (inner 1 rounds up to 2: one centre vertex) 32 + 3.
+    const size_t cells = size_t(settings_.tessellationPatchCells), patches = size_t(patches_);
+    capture.capacity = settings_.dynamicTessellation
+                           ? patches * patches * (2 * cells * cells + 8 * cells) + 4 * patches * (cells + 3)
+                           : lightVolumeTriangles();
+    GLuint name = 0;
+    glCreateBuffers(1, &name);
+    gl::Buffer buffer(name);
+    glNamedBufferStorage(name, GLsizeiptr(capture.capacity * 36), nullptr, 0);
+    capture.buffer = name;
+    glEnable(GL_RASTERIZER_DISCARD);
+    // Any complete framebuffer: nothing reaches it.
+    const GLuint fb = sceneFramebuffer_ ? sceneFramebuffer_.handle() : volumes_[i].framebuffer.handle();
+    drawLightVolumes(glm::mat4(1.0f), glm::vec3(0.0f), fb, 1, 1, &volumes_[i], &capture);
+    glDisable(GL_RASTERIZER_DISCARD);
+    std::vector<glm::vec3> out(capture.written * 3);
+    if (!out.empty()) glGetNamedBufferSubData(name, 0, GLsizeiptr(out.size() * 12), out.data());
+    return out;
+}
+
+// One draw of drawLightVolumes, recorded after what `capture` holds: GL refuses a program change while
+// transform feedback records (and a resumed one must keep its program), so each draw gets its own.
+template <class Draw>
+void VolumetricRenderer::recordDraw(Capture* capture, Draw&& draw) {
+    if (!capture) {
+        draw();
+        return;
+    }
+    glBindBufferRange(GL_TRANSFORM_FEEDBACK_BUFFER, 0, capture->buffer, GLintptr(capture->written * 36),
+                      GLsizeiptr((capture->capacity - capture->written) * 36));
+    GLuint query = 0;
+    glGenQueries(1, &query);
+    glBeginQuery(GL_TRANSFORM_FEEDBACK_PRIMITIVES_WRITTEN, query);
+    glBeginTransformFeedback(GL_TRIANGLES);
+    draw();
+    glEndTransformFeedback();
+    glEndQuery(GL_TRANSFORM_FEEDBACK_PRIMITIVES_WRITTEN);
+    GLuint written = 0;
+    glGetQueryObjectuiv(query, GL_QUERY_RESULT, &written);
+    glDeleteQueries(1, &query);
+    glBindBufferBase(GL_TRANSFORM_FEEDBACK_BUFFER, 0, 0);
+    capture->written += written;
+}
+
+void VolumetricRenderer::drawLightVolumes(const glm::mat4& clip, const glm::vec3& eye, GLuint targetFramebuffer, int width,
+                                          int height, const Volume* only, Capture* capture) {
+    const bool dynamic = settings_.dynamicTessellation;
+    // The grid uniforms (light_volume_grid.glsl) on every program that places grid vertices.
+    auto setGrid = [&](GLuint p, const Volume& v, const SpotShadowFrame& frame) {
         setLightUniforms(p, v);
-        const SpotShadowFrame frame = spotShadowFrame(v.light);
+        glProgramUniform1i(p, loc(p, "uGridSize"), gridSize_);
+        glProgramUniform1i(p, loc(p, "uShadowDistance"), 1);
         glProgramUniform3fv(p, loc(p, "uLightU"), 1, glm::value_ptr(v.u));
         glProgramUniform3fv(p, loc(p, "uLightV"), 1, glm::value_ptr(v.v));
         glProgramUniform1f(p, loc(p, "uTanOuter"), frame.tanOuter);
         glProgramUniform1f(p, loc(p, "uFarDistance"), frame.farDistanceMeters);
+    };
+    const GLuint drawProgram = dynamic ? tessProgram_.handle() : lightVolumeProgram_.handle();
+    glProgramUniformMatrix4fv(drawProgram, loc(drawProgram, "uClipFromWorld"), 1, GL_FALSE, glm::value_ptr(clip));
+    glProgramUniform3fv(drawProgram, loc(drawProgram, "uEye"), 1, glm::value_ptr(eye));
+    glProgramUniform1i(drawProgram, loc(drawProgram, "uSceneDistance"), 0);
+    if (dynamic) glProgramUniform1i(drawProgram, loc(drawProgram, "uPatches"), patches_);
+    for (const Volume& v : volumes_) {
+        if (only != nullptr && &v != only) continue;
+        const SpotShadowFrame frame = spotShadowFrame(v.light);
+        setGrid(drawProgram, v, frame);
         glBindTextureUnit(1, v.distance.handle());
-        glDrawElements(GL_TRIANGLES, indexCount_, GL_UNSIGNED_INT, nullptr);
+        if (dynamic) {
+            setGrid(levelsProgram_.handle(), v, frame);
+            computeTessellationLevels(v);
+            glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+        }
+        // Boundaries behind the visible surface are counted in the stencil, not shaded: depth test
+        // against the scene (no writes), back faces +1 and front faces -1 where it fails
+        // (light_volume_surface.frag adds their airlight after).
+        const GLuint counted = capture == nullptr && settings_.countHiddenBoundaries ? volumeFramebuffer(targetFramebuffer) : 0;
+        beginAdditivePass(counted != 0 ? counted : targetFramebuffer, width, height);
+        if (counted != 0) {
+            const GLint zero = 0;
+            glClearNamedFramebufferiv(counted, GL_STENCIL, 0, &zero);
+            glEnable(GL_DEPTH_TEST);
+            glDepthFunc(GL_LESS);
+            glDepthMask(GL_FALSE);
+            glEnable(GL_STENCIL_TEST);
+            glStencilFunc(GL_ALWAYS, 0, 0xff);
+            glStencilOpSeparate(GL_FRONT, GL_KEEP, GL_DECR_WRAP, GL_KEEP);
+            glStencilOpSeparate(GL_BACK, GL_KEEP, GL_INCR_WRAP, GL_KEEP);
+        }
+        // No near/far clipping: a boundary between the eye and the near plane (eye just inside or outside
+        // the lit volume) must still produce its fragment; clamping only changes window depth, which
+        // then sits in front of the scene, where the boundary is.
+        glEnable(GL_DEPTH_CLAMP);
+        glBindTextureUnit(0, sceneDistance_.handle());
+        glBindVertexArray(gridVao_.handle());
+        if (dynamic) {
+            // the grid's patches, then the fan's (light_volume.tesc)
+            glUseProgram(tessProgram_.handle());
+            glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, levels_.handle());
+            glPatchParameteri(GL_PATCH_VERTICES, 1);
+            const int total = patches_ * patches_ + 4 * patches_;
+            const int chunk = patchesPerDraw_ > 0 ? patchesPerDraw_ : total;
+            recordDraw(capture, [&] {
+                for (int first = 0; first < total; first += chunk) glDrawArrays(GL_PATCHES, first, std::min(chunk, total - first));
+            });
+        } else {
+            glUseProgram(lightVolumeProgram_.handle());
+            recordDraw(capture, [&] { glDrawElements(GL_TRIANGLES, indexCount_, GL_UNSIGNED_INT, nullptr); });
+        }
+        if (counted != 0) {
+            // One airlight to the surface where the count says it is lit.
+            glDisable(GL_DEPTH_TEST);
+            glDepthMask(GL_TRUE);
+            glStencilFunc(GL_EQUAL, 1, 0xff);
+            glStencilOp(GL_KEEP, GL_KEEP, GL_KEEP);
+            const GLuint p = surfaceProgram_.handle();
+            setLightUniforms(p, v);
+            glProgramUniformMatrix4fv(p, loc(p, "uWorldFromClip"), 1, GL_FALSE, glm::value_ptr(glm::inverse(clip)));
+            glProgramUniform3fv(p, loc(p, "uEye"), 1, glm::value_ptr(eye));
+            glProgramUniform2f(p, loc(p, "uViewportSize"), float(width), float(height));
+            glProgramUniform1i(p, loc(p, "uSceneDistance"), 0);
+            glUseProgram(p);
+            glBindVertexArray(emptyVao_.handle());
+            glDrawArrays(GL_TRIANGLES, 0, 3);
+            glDisable(GL_STENCIL_TEST);
+        }
     }
     glDisable(GL_DEPTH_CLAMP);
     glDisable(GL_BLEND);

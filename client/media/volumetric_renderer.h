@@ -6,7 +6,10 @@
 //   SceneDistance  opaque geometry from the camera -> R32F distance along each view ray
 //   ShadowMap      per light: opaque geometry from the light -> R32F radial distance
 //   LightVolume    per light: Paper II's polygonal volume of lit space (shadow-map grid + fan to the
-//                  apex), no depth test, no culling, additive blending of signed closed-form airlight
+//                  apex), no culling, additive blending of signed closed-form airlight; the grid
+//                  dynamically tessellated (coarse where the shadow map's surface is flat), and the
+//                  boundaries behind the visible surface counted in a stencil buffer instead of shaded,
+//                  one airlight per lit surface pixel standing in for them
 //   RayMarch       (baseline, instead of LightVolume) per light: N shadow-map samples per view ray,
 //                  each weighted by the medium's Henyey-Greenstein phase
 //
@@ -22,6 +25,7 @@
 // surface renderer owns L_d and its attenuation.
 #include <memory>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -34,6 +38,7 @@ namespace lw::media {
 
 enum class VolumetricMethod { LightVolume, RayMarch };
 
+
 struct VolumetricSettings {
     // Shadow-map resolution; the light volume's grid has one vertex per texel along each side (Paper II:
     // exact with respect to the shadow map). 4096 at most: the grid's index buffer for 4096^2 is 400 MB.
@@ -44,6 +49,25 @@ struct VolumetricSettings {
     // (lightwire-media-eval --grid); a finer grid is the tessellation knob.
     int lightVolumeGridSize = 0;
     int rayMarchSteps = 64;
+    // Dynamic tessellation (thesis §3.1, Paper II's scheme for large shadow maps): the grid is cut into
+    // patches of tessellationPatchCells^2 cells, and each patch is drawn with the coarsest power-of-two
+    // tessellation whose blocks are flat (client/media/shaders/light_volume_levels.comp), the grid
+    // rounded up to a whole number of patches (N = cells * k + 1). Off: the fixed grid, 2 (N-1)^2
+    // triangles.
+    bool dynamicTessellation = true;
+    // Grid cells along a patch's side: its finest level. 4, 8, 16 or 32 (GL guarantees levels up to 64;
+    // the level pass holds a patch's (cells + 1)^2 points in shared memory). Smaller patches adapt more
+    // finely around occluders' silhouettes, at more patches.
+    int tessellationPatchCells = 32;
+    // Boundaries of the light volume behind the visible surface are counted in a stencil buffer instead
+    // of shaded, and one airlight per lit surface pixel stands in for them
+    // (client/media/shaders/light_volume_surface.frag). Needs a target whose colour attachment 0 is a
+    // texture or renderbuffer (not the default framebuffer); otherwise every boundary is shaded.
+    bool countHiddenBoundaries = true;
+    // How far a grid vertex may lie off its block's plane and still count as flat, relative to its
+    // distance from the light: the largest shift of the lit boundary the tessellation allows
+    // (lightwire-media-eval --tess-tolerance measures the error and triangles against it).
+    float tessellationTolerance = 1e-3f;
     // Relative slack on shadow-map distances, so that the lit volume's boundary and the ray-march test
     // sit just behind lit surfaces instead of fighting them (the scene-distance clamp removes the rest).
     // Small, because the slack also lights a sheet of medium behind every occluder, which a grazing view
@@ -103,8 +127,21 @@ public:
     // Bytes of GPU memory this renderer holds (textures, buffers); 0 is never reached: create() returns
     // null instead.
     size_t gpuBytes() const;
-    // Triangles drawn per light volume: 2 (N-1)^2 grid + 4 (N-1) fan, N = lightVolumeGridSize().
-    size_t lightVolumeTriangles() const { return indexCount_ / 3; }
+    // Triangles of the fixed grid per light volume: 2 (N-1)^2 grid + 4 (N-1) fan, N = lightVolumeGridSize();
+    // with dynamic tessellation the upper bound of what it draws (a GL_PRIMITIVES_GENERATED query
+    // around renderLightVolumes counts what it did).
+    size_t lightVolumeTriangles() const {
+        const size_t n = size_t(gridSize_);
+        return 2 * (n - 1) * (n - 1) + 4 * (n - 1);
+    }
+    bool dynamicTessellation() const { return settings_.dynamicTessellation; }
+    // The triangles renderLightVolumes draws for volume i (world positions, three per triangle, as
+    // wound), captured with transform feedback after the level pass: for tests of the surface's closure
+    // and for tools. Needs the shadow maps rendered.
+    std::vector<glm::vec3> captureLightVolume(size_t i);
+    // Switches between the fixed grid and dynamic tessellation (building what the new mode draws on first
+    // use); false with `error` set when that fails, and then the mode is unchanged.
+    bool setDynamicTessellation(bool on, std::string& error);
 
 private:
     VolumetricRenderer() = default;
@@ -118,24 +155,48 @@ private:
         gl::Framebuffer framebuffer;
     };
     bool ensureSceneTarget(int width, int height);
+    bool ensureLightVolumeMesh(std::string& error);
+    GLuint volumeFramebuffer(GLuint targetFramebuffer);
+    void computeTessellationLevels(const Volume& v);
+    // Where captureLightVolume records: a buffer of `capacity` triangles, `written` of them so far.
+    struct Capture {
+        GLuint buffer = 0;
+        size_t capacity = 0, written = 0;
+    };
+    // renderLightVolumes for every volume, or for `only` into `capture`.
+    void drawLightVolumes(const glm::mat4& clip, const glm::vec3& eye, GLuint targetFramebuffer, int width, int height,
+                          const Volume* only, Capture* capture);
+    template <class Draw>
+    void recordDraw(Capture* capture, Draw&& draw);
     void setLightUniforms(GLuint program, const Volume& v) const;
 
     VolumetricSettings settings_;
     Medium medium_;
     std::vector<Volume> volumes_;
 
-    gl::Program distanceProgram_, lightVolumeProgram_, rayMarchProgram_;
+    gl::Program distanceProgram_, lightVolumeProgram_, rayMarchProgram_, surfaceProgram_;
     gl::VertexArray sceneVao_, gridVao_, emptyVao_;
     gl::Buffer sceneVertices_, sceneIndices_, gridIndices_;
     GLsizei sceneIndexCount_ = 0;
-    GLsizei indexCount_ = 0;
+    GLsizei indexCount_ = 0;  // of gridIndices_: the whole grid and fan, or the fan alone (dynamic)
     int gridSize_ = 0;
+    int meshGridSize_ = 0;       // the grid gridIndices_ was built for, and its mode
+    bool meshDynamic_ = false;
+    // Dynamic tessellation: patch program, level pass, one level per patch (reused for every light).
+    gl::Program tessProgram_, levelsProgram_;
+    gl::Buffer levels_;
+    int patches_ = 0;        // along each side
+    int farFlatCells_ = 0;   // widest unoccluded block the level pass may flatten
+    int patchesPerDraw_ = 0; // 0: all patches in one draw (a driver workaround otherwise, see there)
     size_t sceneBytes_ = 0;
 
-    // Camera scene distance (R32F) + depth, resized on demand.
+    // Camera scene distance (R32F) + depth-stencil, resized on demand.
     gl::Texture sceneDistance_;
     gl::Renderbuffer sceneDepth_;
     gl::Framebuffer sceneFramebuffer_;
+    // The target's colour with sceneDepth_ (volumeFramebuffer), for the attachment it was made for.
+    gl::Framebuffer volumeFramebuffer_;
+    std::tuple<GLenum, GLuint, GLint> volumeTarget_{GL_NONE, 0, 0};
     int sceneWidth_ = 0, sceneHeight_ = 0;
 };
 

@@ -14,6 +14,8 @@ Image gl45LightVolumeImage(const Scene& scene, const Camera& camera, int width, 
     }
     media::VolumetricSettings settings;
     settings.shadowMapSize = shadowMapSize;
+    // The fixed grid: the same mesh as the ES 3.0 path draws (it has no tessellation shaders).
+    settings.dynamicTessellation = false;
     auto renderer = media::VolumetricRenderer::create(scene, settings, error);
     if (!renderer) {
         if (error.empty()) error = "the GL 4.5 renderer found no volumetric light";

@@ -3,13 +3,17 @@
 // error (sum |a - b| / sum |b|), never bytes. LW_MEDIA_TEST_OUT=dir writes every image as PNG + PFM.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <cstring>
+#include <map>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <string>
 
+#include <fmt/format.h>
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "client/gl/egl_context.h"
@@ -90,15 +94,26 @@ TEST_F(VolumetricGpu, SceneDecidesWhatIsAllocated) {
 
     VolumetricSettings settings;
     settings.shadowMapSize = 64;
+    settings.dynamicTessellation = false;
     auto r = VolumetricRenderer::create(fogScene(), settings, error);
     ASSERT_NE(r, nullptr) << error;
     EXPECT_EQ(r->volumetricLightCount(), 1u);  // the sun; the lamp is not marked
+    EXPECT_EQ(r->lightVolumeGridSize(), 64);
     EXPECT_EQ(r->lightVolumeTriangles(), size_t(2 * 63 * 63 + 4 * 63));
+    // Dynamic tessellation rounds the grid up to whole patches of 32 cells: 65 vertices a side.
+    ASSERT_TRUE(r->setDynamicTessellation(true, error)) << error;
+    EXPECT_EQ(r->lightVolumeGridSize(), 65);
+    EXPECT_EQ(r->lightVolumeTriangles(), size_t(2 * 64 * 64 + 4 * 64));
 
     settings.lightVolumeGridSize = 32;  // the grid apart from the shadow map
     r = VolumetricRenderer::create(fogScene(), settings, error);
     ASSERT_NE(r, nullptr) << error;
     EXPECT_EQ(r->lightVolumeTriangles(), size_t(2 * 31 * 31 + 4 * 31));
+    settings.dynamicTessellation = true;
+    settings.tessellationPatchCells = 12;  // not a power of two
+    EXPECT_EQ(VolumetricRenderer::create(fogScene(), settings, error), nullptr);
+    EXPECT_NE(error.find("12 cells"), std::string::npos) << error;
+    settings.tessellationPatchCells = 32;
     settings.lightVolumeGridSize = 1;
     EXPECT_EQ(VolumetricRenderer::create(fogScene(), settings, error), nullptr);
     EXPECT_FALSE(error.empty());
@@ -264,6 +279,79 @@ TEST_F(VolumetricGpu, FogLightVolumeMatchesRayTracedReference) {
     const double errFine = relativeL1(render(*fine, fog, fog.camera, VolumetricMethod::LightVolume, 0, "fog_lightvolume_grid512"), ref);
     std::printf("fog 128x96, shadow map 256, grid 512: light volume vs ray-traced reference %.4f\n", errFine);
     EXPECT_LT(errFine, 0.75 * errLv);
+}
+
+// Directed edges of a triangle soup (vertices compared bit for bit) that no opposite edge matches: zero
+// for a closed, consistently wound surface, which is what makes Paper II's signed sum the lit length.
+size_t unmatchedEdges(const std::vector<glm::vec3>& triangles) {
+    std::map<std::array<uint32_t, 3>, uint32_t> ids;
+    auto id = [&](const glm::vec3& p) {
+        std::array<uint32_t, 3> key{};
+        std::memcpy(key.data(), &p, sizeof key);
+        return ids.emplace(key, uint32_t(ids.size())).first->second;
+    };
+    std::map<std::pair<uint32_t, uint32_t>, int> balance;  // (lo, hi) -> edges lo->hi minus hi->lo
+    for (size_t t = 0; t + 2 < triangles.size(); t += 3) {
+        const uint32_t v[3] = {id(triangles[t]), id(triangles[t + 1]), id(triangles[t + 2])};
+        for (int e = 0; e < 3; ++e) {
+            const uint32_t a = v[e], b = v[(e + 1) % 3];
+            if (a == b) continue;  // degenerate: no area, no crossing
+            balance[{std::min(a, b), std::max(a, b)}] += a < b ? 1 : -1;
+        }
+    }
+    size_t unmatched = 0;
+    for (const auto& [edge, n] : balance) unmatched += size_t(std::abs(n));
+    return unmatched;
+}
+
+TEST_F(VolumetricGpu, CountingHiddenBoundariesLeavesTheSameImage) {
+    // The stencil count of the boundaries behind the surface plus one airlight per lit surface pixel
+    // against shading every boundary: the same sum, up to boundaries the depth test puts on the other
+    // side of a surface they touch (a view from the fog hall's camera and one from inside the beam).
+    const Scene& fog = fogScene();
+    Camera inBeam = fog.camera;  // as EyeInsideTheLitVolume stands in the sun's shaft
+    inBeam.position = {-5.2f, 3.7f, 0.3f};
+    inBeam.target = {0.0f, 1.5f, -1.0f};
+    for (const Camera& camera : {fog.camera, inBeam}) {
+        Image images[2];
+        for (const bool count : {true, false}) {
+            VolumetricSettings settings;
+            settings.shadowMapSize = 256;
+            settings.countHiddenBoundaries = count;
+            std::string error;
+            auto r = VolumetricRenderer::create(fog, settings, error);
+            ASSERT_NE(r, nullptr) << error;
+            images[count ? 0 : 1] = render(*r, fog, camera, VolumetricMethod::LightVolume, 0, count ? "fog_counted" : "fog_shaded");
+        }
+        ASSERT_GT(total(images[1]), 0.0);
+        const double d = relativeL1(images[0], images[1]);
+        std::printf("hidden boundaries counted vs shaded: rel L1 %.5f\n", d);
+        EXPECT_LT(d, 2e-3);
+        EXPECT_TRUE(allFinite(images[0]));
+    }
+}
+
+TEST_F(VolumetricGpu, LightVolumeSurfaceIsClosed) {
+    // Both meshes of the fog hall's light volume, its pillars and window included: the fixed grid, and
+    // the dynamic tessellation at the default tolerance and at 0 (every patch at full level, only the
+    // unoccluded ones coarser).
+    const Scene& fog = fogScene();
+    for (const float tolerance : {-1.0f, media::VolumetricSettings{}.tessellationTolerance, 0.0f}) {
+        VolumetricSettings settings;
+        settings.shadowMapSize = 256;
+        settings.dynamicTessellation = tolerance >= 0.0f;
+        settings.tessellationTolerance = std::max(tolerance, 0.0f);
+        std::string error;
+        auto r = VolumetricRenderer::create(fog, settings, error);
+        ASSERT_NE(r, nullptr) << error;
+        render(*r, fog, fog.camera, VolumetricMethod::LightVolume, 0, "closure");
+        const std::vector<glm::vec3> triangles = r->captureLightVolume(0);
+        ASSERT_FALSE(triangles.empty());
+        std::printf("light volume, %s: %zu triangles (fixed grid %zu)\n",
+                    settings.dynamicTessellation ? fmt::format("tessellated, tolerance {}", tolerance).c_str() : "fixed grid",
+                    triangles.size() / 3, r->lightVolumeTriangles());
+        EXPECT_EQ(unmatchedEdges(triangles), 0u) << "tolerance " << tolerance;
+    }
 }
 
 }  // namespace

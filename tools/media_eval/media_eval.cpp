@@ -138,6 +138,20 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(1, 1 << 20));
     int gridSize = 0;
     app.add_option("--grid", gridSize, "light-volume grid vertices per side (0: one per shadow-map texel)")->check(CLI::Range(0, 4096));
+    float tessTolerance = media::VolumetricSettings{}.tessellationTolerance;
+    app.add_option("--tess-tolerance", tessTolerance,
+                   "dynamic tessellation: how far off its block's plane a grid vertex may lie and count as flat, relative "
+                   "to its distance from the light (VolumetricSettings::tessellationTolerance)")
+        ->check(CLI::Range(0.0f, 1.0f))
+        ->capture_default_str();
+    bool shadeHidden = false;
+    app.add_flag("--shade-hidden-boundaries", shadeHidden,
+                 "shade the light volume's boundaries behind the visible surface too, instead of counting them in the "
+                 "stencil buffer (VolumetricSettings::countHiddenBoundaries off)");
+    int patchCells = media::VolumetricSettings{}.tessellationPatchCells;
+    app.add_option("--patch-cells", patchCells, "dynamic tessellation: grid cells along a patch's side (its finest level)")
+        ->check(CLI::IsMember({4, 8, 16, 32}))
+        ->capture_default_str();
     std::vector<float> addMedium;
     app.add_option("--add-medium", addMedium,
                    "give the scene a grey medium SIGMA_A SIGMA_S [1/m] (replacing its own) and mark every spot light as "
@@ -305,6 +319,7 @@ int main(int argc, char** argv) {
         return 1;
     }
     const std::string device = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
+    const bool fragmentStatistics = context->hasExtension("GL_ARB_pipeline_statistics_query");
     // Software rasterisers answer timer queries with numbers unrelated to the work (a 16-step march of
     // 19k pixels "in 0.07 ms" on llvmpipe): there, only the glFinish-bracketed wall time means anything.
     const bool software = device.find("llvmpipe") != std::string::npos || device.find("softpipe") != std::string::npos;
@@ -312,6 +327,9 @@ int main(int argc, char** argv) {
     vs.shadowMapSize = shadowMap;
     vs.shadowBias = shadowBias;
     vs.lightVolumeGridSize = gridSize;
+    vs.tessellationTolerance = tessTolerance;
+    vs.tessellationPatchCells = patchCells;
+    vs.countHiddenBoundaries = !shadeHidden;
     auto renderer = media::VolumetricRenderer::create(scene, vs, error);
     if (!renderer) {
         std::fprintf(stderr, "volumetric renderer: %s\n", error.empty() ? "no volumetric light" : error.c_str());
@@ -340,16 +358,18 @@ int main(int argc, char** argv) {
     renderer->renderRayMarch(camera, target.framebuffer(), width, height, convergedSteps);
     const Image converged = target.readLinear();
     csv << "scene,device,method,steps,shadow_map,shadow_bias,width,height,ms,wall_ms,gpu_ms,shared_ms,rel_l1,rel_rmse,"
-           "rel_l1_vs_shadowmap,first_ms,phase_g\n";
-    auto row = [&](const std::string& method, int n, const Timing& t, const Image& img) {
+           "rel_l1_vs_shadowmap,first_ms,phase_g,triangles\n";
+    auto row = [&](const std::string& method, int n, const Timing& t, const Image& img, uint64_t triangles) {
         const double ms = t.gpuMs >= 0.0 ? t.gpuMs : t.wallMs;
         const double sharedMs = sharedTime.gpuMs >= 0.0 ? sharedTime.gpuMs : sharedTime.wallMs;
         const double l1 = relativeL1(img, ref), rmse = relativeRmse(img, ref), l1sm = relativeL1(img, converged);
-        csv << fmt::format("{},\"{}\",{},{},{},{},{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.5f},{:.5f},{:.5f},{:.2f},{}\n", scene.name,
+        csv << fmt::format("{},\"{}\",{},{},{},{},{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.5f},{:.5f},{:.5f},{:.2f},{},{}\n", scene.name,
                            device, method, n, shadowMap, shadowBias, width, height, ms, t.wallMs, t.gpuMs, sharedMs, l1, rmse,
-                           l1sm, t.firstMs, g);
-        std::printf("%-12s %4d steps  %9.3f ms (first call %.0f ms)  rel L1 %.4f  rel RMSE %.4f  rel L1 vs %d-step march %.4f\n",
+                           l1sm, t.firstMs, g, triangles);
+        std::printf("%-16s %4d steps  %9.3f ms (first call %.0f ms)  rel L1 %.4f  rel RMSE %.4f  rel L1 vs %d-step march %.4f",
                     method.c_str(), n, ms, t.firstMs, l1, rmse, convergedSteps, l1sm);
+        if (triangles > 0) std::printf("  %llu triangles", static_cast<unsigned long long>(triangles));
+        std::printf("\n");
     };
     std::printf("%s, %dx%d, shadow map %d, phase g %g, %s; shared passes %.3f ms\n", scene.name.c_str(), width, height, shadowMap,
                 double(g), device.c_str(), sharedTime.gpuMs >= 0.0 ? sharedTime.gpuMs : sharedTime.wallMs);
@@ -358,9 +378,15 @@ int main(int argc, char** argv) {
                     "(Paper II's closed form): its error includes the anisotropy; rel L1 vs the march is against an "
                     "HG march too\n",
                     double(g));
-    row("reference", strata / 4, Timing{refSeconds * 1e3, -1.0}, coarse);
+    row("reference", strata / 4, Timing{refSeconds * 1e3, -1.0}, coarse, 0);
 
-    auto evaluate = [&](media::VolumetricMethod method, int n, const std::string& name) {
+    // `tessellate`: the light volume's dynamic tessellation (row "lightvolume") or its fixed grid
+    // ("lightvolume-grid"); ignored by the ray march.
+    auto evaluate = [&](media::VolumetricMethod method, int n, const std::string& name, bool tessellate) {
+        if (method == media::VolumetricMethod::LightVolume && !renderer->setDynamicTessellation(tessellate, error)) {
+            std::fprintf(stderr, "light volume, %s: %s\n", tessellate ? "dynamic tessellation" : "fixed grid", error.c_str());
+            return false;
+        }
         auto pass = [&] {
             if (method == media::VolumetricMethod::LightVolume) renderer->renderLightVolumes(camera, target.framebuffer(), width, height);
             else renderer->renderRayMarch(camera, target.framebuffer(), width, height, n);
@@ -375,14 +401,33 @@ int main(int argc, char** argv) {
         Timing t = timePass(frames, !software, pass);
         t.firstMs = firstMs;
         glClearNamedFramebufferfv(target.framebuffer(), GL_COLOR, 0, zero);
+        // What the pass drew (after tessellation): its triangles, and where the context counts them
+        // (GL_ARB_pipeline_statistics_query), the fragments it shaded.
+        GLuint queries[2] = {};
+        glGenQueries(2, queries);
+        glBeginQuery(GL_PRIMITIVES_GENERATED, queries[0]);
+        if (fragmentStatistics) glBeginQuery(GL_FRAGMENT_SHADER_INVOCATIONS_ARB, queries[1]);
         pass();
+        if (fragmentStatistics) glEndQuery(GL_FRAGMENT_SHADER_INVOCATIONS_ARB);
+        glEndQuery(GL_PRIMITIVES_GENERATED);
+        GLuint64 triangles = 0, fragments = 0;
+        glGetQueryObjectui64v(queries[0], GL_QUERY_RESULT, &triangles);
+        if (fragmentStatistics) glGetQueryObjectui64v(queries[1], GL_QUERY_RESULT, &fragments);
+        glDeleteQueries(2, queries);
+        if (fragmentStatistics)
+            std::printf("  %s: %.2f fragments shaded a pixel\n", name.c_str(), double(fragments) / (double(width) * height));
         const Image img = target.readLinear();
         writePfm(std::filesystem::path(outDir) / (name + ".pfm"), img, error);
         writePng(std::filesystem::path(outDir) / (name + ".png"), img, 4.0f, error);
-        row(method == media::VolumetricMethod::LightVolume ? "lightvolume" : "raymarch", n, t, img);
+        const bool lightVolume = method == media::VolumetricMethod::LightVolume;
+        row(!lightVolume ? "raymarch" : tessellate ? "lightvolume" : "lightvolume-grid", n, t, img, lightVolume ? triangles : 0);
+        return true;
     };
-    evaluate(media::VolumetricMethod::LightVolume, 0, "lightvolume");
-    for (int n : steps) evaluate(media::VolumetricMethod::RayMarch, n, fmt::format("raymarch{}", n));
+    // The light volume as it ships (dynamic tessellation), then its fixed grid: the same boundary at
+    // the grid vertices, the difference is what the tessellation's flatness tolerance costs.
+    if (!evaluate(media::VolumetricMethod::LightVolume, 0, "lightvolume", true)) return 1;
+    if (!evaluate(media::VolumetricMethod::LightVolume, 0, "lightvolume_grid", false)) return 1;
+    for (int n : steps) evaluate(media::VolumetricMethod::RayMarch, n, fmt::format("raymarch{}", n), false);
 
     // Multiple scattering in the medium from the LPV (thesis §3.2, Paper III) against the path-traced
     // multiple scattering: rel. L1 per pixel and over 8 x 8-pixel blocks (the LPV is low-frequency; the

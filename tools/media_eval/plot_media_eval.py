@@ -51,6 +51,8 @@ def main():
         sys.exit(f"{path}: not a lightwire-media-eval CSV (column {e} missing or not a number)")
     ref = [r for r in rows if r["method"] == "reference"]
     lv = [r for r in rows if r["method"] == "lightvolume"]
+    # The fixed grid beside the dynamic tessellation (CSVs from before the split have only "lightvolume").
+    grid = [r for r in rows if r["method"] == "lightvolume-grid"]
     rm = sorted((r for r in rows if r["method"] == "raymarch"), key=lambda r: r["steps"])
     head = rows[0]
     # Henyey-Greenstein g of the medium (lightwire-media-eval --phase-g); CSVs from before the column: 0.
@@ -65,13 +67,16 @@ def main():
            f" Medium phase: Henyey-Greenstein g = {g:g}; the reference and the ray march weight by it, the light "
            "volume is isotropic by construction (Paper II's closed form), so its error includes the anisotropy."),
         "",
-        "| method | ms | rel. L1 error | rel. RMSE | rel. L1 vs. converged shadow-map march | first call ms |",
-        "|---|---:|---:|---:|---:|---:|",
+        "| method | ms | rel. L1 error | rel. RMSE | rel. L1 vs. converged shadow-map march | first call ms | triangles |",
+        "|---|---:|---:|---:|---:|---:|---:|",
     ]
-    for r in lv + rm:
-        name = "light volume (Paper II)" if r["method"] == "lightvolume" else f"ray march, {r['steps']} steps"
+    names = {"lightvolume": "light volume (Paper II), dynamic tessellation" if grid else "light volume (Paper II)",
+             "lightvolume-grid": "light volume (Paper II), fixed grid"}
+    for r in lv + grid + rm:
+        name = names.get(r["method"], f"ray march, {r['steps']} steps")
+        triangles = r.get("triangles") or "0"
         lines.append(f"| {name} | {r['ms']:.3f} | {r['rel_l1']:.4f} | {r['rel_rmse']:.4f} | "
-                     f"{r['rel_l1_vs_shadowmap']:.4f} | {r['first_ms']:.0f} |")
+                     f"{r['rel_l1_vs_shadowmap']:.4f} | {r['first_ms']:.0f} | {int(triangles) if triangles != '0' else '–'} |")
     for r in ref:
         lines.append(f"| reference at 1/4 of its strata ({r['steps']}), vs. the reference | – | {r['rel_l1']:.5f} | "
                      f"{r['rel_rmse']:.5f} | {r['rel_l1_vs_shadowmap']:.4f} | – |")
@@ -94,11 +99,14 @@ def main():
     print(table)
 
     fig, ax = plt.subplots(figsize=(6, 4.2))
-    ax.loglog([r["ms"] for r in rm], [r["rel_l1"] for r in rm], "o-", label="ray marching (16 ... 256 steps)")
+    ax.loglog([r["ms"] for r in rm], [r["rel_l1"] for r in rm], "o-",
+              label=f"ray marching ({rm[0]['steps']} ... {rm[-1]['steps']} steps)" if rm else "ray marching")
     for r in rm:
         ax.annotate(str(r["steps"]), (r["ms"], r["rel_l1"]), textcoords="offset points", xytext=(4, 4), fontsize=8)
     if lv:
-        ax.loglog([lv[0]["ms"]], [lv[0]["rel_l1"]], "s", color="C3", markersize=8, label="light volume (Paper II)")
+        ax.loglog([lv[0]["ms"]], [lv[0]["rel_l1"]], "s", color="C3", markersize=8, label=names["lightvolume"])
+    if grid:
+        ax.loglog([grid[0]["ms"]], [grid[0]["rel_l1"]], "D", color="C2", markersize=7, label=names["lightvolume-grid"])
     for r in ref:
         if r["rel_l1"] > 0:  # a log axis has no 0: a converged reference shows no line
             ax.axhline(r["rel_l1"], color="grey", ls=":", lw=1, label="reference, own error")

@@ -3,6 +3,9 @@
 // it adds s_j * A(eye, min(t_b, t_scene)). The index buffer winds every face outward, so a front face
 // (seen from outside) is where the ray enters lit space: -A; a back face is where it leaves: +A.
 // Clamping at the scene distance makes the pairs behind the first surface cancel exactly.
+// Early depth and stencil tests: with the hidden-boundary count (light_volume_surface.frag) the
+// fragments behind the scene are only counted in the stencil buffer, never shaded.
+layout(early_fragment_tests) in;
 in vec3 vWorld;
 uniform vec3 uEye;
 uniform sampler2D uSceneDistance;
