@@ -61,6 +61,7 @@ struct Args {
     bool fiveD = false;  // time the clustered modes with 5D keys (--normal-grid cells a face)
     bool pageTable = false;
     bool halfGBuffer = false;
+    bool compactGBuffer = false;
     bool depthPrepass = false;
 };
 
@@ -86,6 +87,7 @@ Args parse(int argc, char** argv) {
     app.add_option("--traversal", traversal, "BVH traversal per cluster: group (32 lanes) or thread")->check(CLI::IsMember({"group", "thread"}))->capture_default_str();
     app.add_flag("--page-table", a.pageTable, "active clusters through the page table instead of dense flags");
     app.add_flag("--half-gbuffer", a.halfGBuffer, "normal and albedo in RGBA16F instead of RGBA32F");
+    app.add_flag("--compact-gbuffer", a.compactGBuffer, "normal in RGB10_A2 and albedo in RGBA8 (overrides --half-gbuffer)");
     app.add_flag("--depth-prepass", a.depthPrepass, "a depth-only pass before the G-buffer, which then writes each pixel once");
     app.add_flag("--5d", a.fiveD, "5D cluster keys (position and normal cone)");
     app.add_option("--normal-grid", a.normalGrid, "normal cells per cube face for 5D")->check(CLI::Range(1, 16))->capture_default_str();
@@ -157,6 +159,7 @@ int printLightingTable(const Args& args, const lw::Scene& scene, lw::gl45::Gl45C
     config3.groupTraversal = args.groupTraversal;
     config3.pageTable = args.pageTable;
     config3.halfGBuffer = args.halfGBuffer;
+    config3.compactGBuffer = args.compactGBuffer;
     config3.depthPrepass = args.depthPrepass;
     lw::gl45::GpuClusterConfig config5 = config3;
     config5.normalGrid = args.normalGrid;
@@ -226,6 +229,7 @@ int main(int argc, char** argv) {
     config.groupTraversal = args.groupTraversal;
     config.pageTable = args.pageTable;
     config.halfGBuffer = args.halfGBuffer;
+    config.compactGBuffer = args.compactGBuffer;
     config.depthPrepass = args.depthPrepass;
     if (args.fiveD) config.normalGrid = args.normalGrid;
     auto renderer = lw::gl45::ClusteredDeferredRenderer::create(scene, error, config);

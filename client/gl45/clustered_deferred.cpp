@@ -336,8 +336,8 @@ bool ClusteredDeferredRenderer::ensureTargets(int width, int height, std::string
     width_ = width;
     height_ = height;
     gPosition_ = makeTexture(GL_RGBA32F, width, height);
-    gNormal_ = makeTexture(config_.halfGBuffer ? GL_RGBA16F : GL_RGBA32F, width, height);
-    gAlbedo_ = makeTexture(config_.halfGBuffer ? GL_RGBA16F : GL_RGBA32F, width, height);
+    gNormal_ = makeTexture(config_.compactGBuffer ? GL_RGB10_A2 : config_.halfGBuffer ? GL_RGBA16F : GL_RGBA32F, width, height);
+    gAlbedo_ = makeTexture(config_.compactGBuffer ? GL_RGBA8 : config_.halfGBuffer ? GL_RGBA16F : GL_RGBA32F, width, height);
     output_ = makeTexture(GL_RGBA32F, width, height);
     GLuint rb = 0;
     glCreateRenderbuffers(1, &rb);
@@ -483,6 +483,7 @@ void ClusteredDeferredRenderer::clusterAndAssign() {
     bindSsbo(4, normalBits_);
     setKeyUniforms(keys_);
     glUniform1i(glGetUniformLocation(k, "uPageTable"), config_.pageTable ? 1 : 0);
+    setNormalDecode(k);
     glUniform1ui(glGetUniformLocation(k, "uPageClusters"), pageClusters);
     glDispatchCompute(divUp(uint32_t(g.width), 8), divUp(uint32_t(g.height), 8), 1);
     glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
@@ -702,6 +703,12 @@ void ClusteredDeferredRenderer::settle() {
     }
 }
 
+// The G-buffer normal as stored (gbuffer.frag's uNormalEncode) back to [-1, 1]: n = stored * x + y.
+void ClusteredDeferredRenderer::setNormalDecode(GLuint program) const {
+    glProgramUniform2f(program, glGetUniformLocation(program, "uNormalDecode"), config_.compactGBuffer ? 2.0f : 1.0f,
+                       config_.compactGBuffer ? -1.0f : 0.0f);
+}
+
 void ClusteredDeferredRenderer::shade(const GpuFrameParams& params, bool counting) {
     const GLuint s = shade_.handle();
     glUseProgram(s);
@@ -709,6 +716,7 @@ void ClusteredDeferredRenderer::shade(const GpuFrameParams& params, bool countin
     glBindTextureUnit(1, gNormal_.handle());
     glBindTextureUnit(2, gAlbedo_.handle());
     glBindImageTexture(0, output_.handle(), 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA32F);
+    setNormalDecode(s);
     bindSsbo(0, lightBuffer_);
     bindSsbo(1, globalIndexBuffer_);
     const bool brute = lastMode_ == GpuShadingMode::Brute;
@@ -879,6 +887,7 @@ void ClusteredDeferredRenderer::render(const GpuFrameParams& params, GpuShadingM
     glUniformMatrix4fv(glGetUniformLocation(gp, "uClipFromWorld"), 1, GL_FALSE, glm::value_ptr(clipFromWorld));
     glUniformMatrix4fv(glGetUniformLocation(gp, "uViewFromWorld"), 1, GL_FALSE, glm::value_ptr(viewFromWorld));
     glUniform3fv(glGetUniformLocation(gp, "uCameraPosition"), 1, glm::value_ptr(cam.position));
+    glUniform2f(glGetUniformLocation(gp, "uNormalEncode"), config_.compactGBuffer ? 0.5f : 1.0f, config_.compactGBuffer ? 0.5f : 0.0f);
     if (indexCount_ > 0) glDrawElements(GL_TRIANGLES, indexCount_, GL_UNSIGNED_INT, nullptr);
     glBindVertexArray(0);
     glDepthMask(GL_TRUE);

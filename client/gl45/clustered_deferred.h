@@ -84,6 +84,10 @@ struct GpuClusterConfig {
     // units are a small part of the chip): 4.24 ms instead of 5.87 at 1080p. Off by default: the
     // half-float normal moves shading by ~1e-3, past what the tests allow against the CPU's shading.
     bool halfGBuffer = false;
+    // Normal in RGB10_A2 (stored n/2 + 1/2) and albedo in RGBA8: 24 bytes a pixel instead of 48 (32 with
+    // halfGBuffer, which this overrides). Off by default for the same reason: 10-bit normals and 8-bit
+    // albedo move shading by ~1e-3 (ClusteredDeferred.CompactGBufferShadesWithinItsQuantisation).
+    bool compactGBuffer = false;
     // A depth-only pass before the G-buffer (depth_prepass.frag), so the G-buffer's colour targets are
     // written once per pixel. Off by default until the GPU machine has timed it.
     bool depthPrepass = false;
@@ -218,6 +222,7 @@ private:
     void growLists(uint64_t pairs);
     // Waits for the last frame, fills stats_ and, on a list overflow, rerenders it once.
     void settle();
+    void setNormalDecode(GLuint program) const;
     void shade(const GpuFrameParams& params, bool counting);
     void forward(const GpuFrameParams& params, const glm::mat4& clipFromWorld);
 

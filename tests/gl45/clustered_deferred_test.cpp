@@ -631,6 +631,37 @@ TEST_F(ClusteredDeferred, DepthPrepassLeavesTheSameFrame) {
     }
 }
 
+TEST_F(ClusteredDeferred, CompactGBufferShadesWithinItsQuantisation) {
+    // RGB10_A2 normals and RGBA8 albedo against the 32-bit G-buffer: the same clusters and lists (3D keys
+    // read only the depth), and an image that differs by what 8-bit albedo (1/510 absolute) and 10-bit
+    // normals allow, nothing more.
+    const std::vector<Light> lights = randomLights(scene_, 1000, 33);
+    GpuClusterConfig full = testConfig();
+    GpuClusterConfig compact = full;
+    compact.compactGBuffer = true;
+    auto a = makeRenderer(scene_, full), b = makeRenderer(scene_, compact);
+    ASSERT_TRUE(a && b);
+    a->setLights(lights);
+    b->setLights(lights);
+    for (GpuShadingMode mode : {GpuShadingMode::Clustered, GpuShadingMode::Tiled}) {
+        SCOPED_TRACE(toString(mode));
+        a->render(params_, mode, kWidth, kHeight);
+        b->render(params_, mode, kWidth, kHeight);
+        ASSERT_EQ(a->readPositionDepth(), b->readPositionDepth());
+        ASSERT_EQ(a->readLists(), b->readLists());
+        const std::vector<float> want = a->readImage(), got = b->readImage();
+        double diff = 0.0, sum = 0.0;
+        for (size_t i = 0; i < want.size(); ++i) {
+            diff += std::abs(double(got[i]) - want[i]);
+            sum += std::abs(double(want[i]));
+        }
+        std::printf("compact G-buffer against 32-bit: rel. L1 %.2e\n", diff / sum);
+        EXPECT_LT(diff / sum, 3e-3);
+        // per pixel: dark albedo channels quantise coarsest (0.02 stores as 5/255, 2 % off)
+        expectImagesAgree(got, want, 0.1f, "compact vs 32-bit G-buffer", 0.0);
+    }
+}
+
 TEST_F(ClusteredDeferred, PageTableEqualsDenseFlagging) {
     const std::vector<Light> lights = randomLights(scene_, 1000, 25);
     for (int normalGrid : {0, 2}) {

@@ -9,6 +9,12 @@ layout(local_size_x = 8, local_size_y = 8) in;
 
 layout(binding = 0) uniform sampler2D uPositionDepth;
 layout(binding = 1) uniform sampler2D uNormal;
+uniform vec2 uNormalDecode;  // n = stored * x + y (ClusteredDeferredRenderer::setNormalDecode)
+// A float G-buffer holds the unit normal itself (x = 1); a UNORM one n/2 + 1/2, renormalised after.
+vec3 storedNormal(ivec2 q) {
+    vec3 n = texelFetch(uNormal, q, 0).xyz;
+    return uNormalDecode.x == 1.0 ? n : normalize(n * uNormalDecode.x + uNormalDecode.y);
+}
 layout(std430, binding = 0) buffer Bits { uint bits[]; };
 layout(std430, binding = 1) buffer ZRange { uint zRange[]; };  // per cluster: min, max depth bits
 layout(std430, binding = 2) writeonly buffer PixelClusters { uint pixelCluster[]; };
@@ -62,7 +68,7 @@ void main() {
     uint cluster = uint((slice * uGrid.y + tile.y) * uGrid.x + tile.x);
     uint sub = 0u;
     if (uNormalGrid > 0) {
-        vec3 n = uViewRotation * texelFetch(uNormal, p, 0).xyz;
+        vec3 n = uViewRotation * storedNormal(p);
         cluster = cluster * uint(6 * uNormalGrid * uNormalGrid) + normalCellOf(n, uNormalGrid, sub);
         atomicOr(normalBits[cluster], sub);
     }

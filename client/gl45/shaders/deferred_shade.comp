@@ -9,6 +9,12 @@ layout(local_size_x = 8, local_size_y = 8) in;
 struct PackedLight { vec4 t0; vec4 t1; vec4 t2; vec4 t3; };  // pos, range | dir, type | rgb, cosOuter | cosInner, minDistance
 layout(binding = 0) uniform sampler2D uPositionDepth;
 layout(binding = 1) uniform sampler2D uNormal;
+uniform vec2 uNormalDecode;  // n = stored * x + y (ClusteredDeferredRenderer::setNormalDecode)
+// A float G-buffer holds the unit normal itself (x = 1); a UNORM one n/2 + 1/2, renormalised after.
+vec3 storedNormal(ivec2 q) {
+    vec3 n = texelFetch(uNormal, q, 0).xyz;
+    return uNormalDecode.x == 1.0 ? n : normalize(n * uNormalDecode.x + uNormalDecode.y);
+}
 layout(binding = 2) uniform sampler2D uAlbedo;
 layout(rgba32f, binding = 0) writeonly uniform image2D uOutput;
 layout(std430, binding = 0) readonly buffer Lights { PackedLight lights[]; };
@@ -78,7 +84,7 @@ void main() {
     vec4 pd = inside ? texelFetch(uPositionDepth, px, 0) : vec4(0.0);
     if (pd.w > 0.0) {
         vec3 p = pd.xyz;
-        vec3 n = texelFetch(uNormal, px, 0).xyz;
+        vec3 n = storedNormal(px);
         uint first = 0u, count = uLightCount;
         if (!uBrute) {
             uint a = activeIndex[pixelCluster[px.y * uSize.x + px.x]];

@@ -6,6 +6,7 @@ layout(early_fragment_tests) in;
 
 uniform vec3 uCameraPosition;
 uniform mat4 uViewFromWorld;
+uniform vec2 uNormalEncode;  // stored normal = n * x + y: (1, 0), or (0.5, 0.5) into a UNORM target
 
 in vec3 vWorldPosition;
 in vec3 vNormal;
@@ -20,6 +21,6 @@ void main() {
     if (dot(n, uCameraPosition - vWorldPosition) < 0.0) n = -n;
     float depth = -(uViewFromWorld * vec4(vWorldPosition, 1.0)).z;
     outPositionDepth = vec4(vWorldPosition, max(depth, 1e-30));
-    outNormal = vec4(n, 0.0);
+    outNormal = vec4(n * uNormalEncode.x + uNormalEncode.y, 0.0);
     outAlbedo = vec4(vAlbedo, 1.0);
 }
