@@ -17,7 +17,7 @@ set -uo pipefail
 # What the steps run: the executables they need, and those whose steps run only where present.
 # bench/gpu_bundle.sh packs these (`gpu_figures.sh --executables`: one line each).
 required=(gl45_primitives_bench clustered_bench lightwire-client lightwire-server lightwire-media-eval cluster_assign_bench)
-optional=(gl45_primitives_test gl45_clustered_deferred_test)
+optional=(gl45_primitives_test gl45_clustered_deferred_test gl45_bandwidth_bench)
 [ "${1:-}" = "--executables" ] && { echo "${required[*]}"; echo "${optional[*]}"; exit 0; }
 usage() { echo "usage: $0 BIN_DIR OUT_DIR [--quick]" >&2; exit 2; }
 [ $# -ge 2 ] || usage
@@ -83,11 +83,12 @@ summary() {
   awk -F, -v map="$mapSize" -v metric="$metric" '
     NR == 1 { for (i = 1; i <= NF; ++i) col[$i] = i; next }
     { m = $(col["method"]); t = $(col["ms"]); e = $(col[metric]) }
-    m == "lightvolume" { lt = t; le = e }
+    m == "lightvolume" { lt = t; le = e; tri = $(col["triangles"]) }
+    m == "lightvolume-grid" { gt = t }
     m == "raymarch" { n++; rt[n] = t; re[n] = e; rs[n] = $(col["steps"]) }
     END { if (lt == "") { if (metric == "rel_l1") print "light volume: not measured"; exit }
       against = metric == "rel_l1" ? "the reference" : "the 4096-step march"
-      if (metric == "rel_l1") printf "light volume (shadow map %s): %.3f ms, rel. L1 %.4f   target <= 1 ms: %s\n", map, lt, le, (lt <= 1 ? "met" : "MISSED")
+      if (metric == "rel_l1") printf "light volume (shadow map %s, dynamic tessellation, %s triangles; fixed grid %s ms): %.3f ms, rel. L1 %.4f   target <= 1 ms: %s\n", map, tri, gt, lt, le, (lt <= 1 ? "met" : "MISSED")
       for (i = 1; i < n; ++i) for (j = i + 1; j <= n; ++j) if (rt[j] < rt[i]) { x = rt[i]; rt[i] = rt[j]; rt[j] = x; x = re[i]; re[i] = re[j]; re[j] = x }
       for (i = 1; i < n; ++i) if (rt[i] <= lt && lt <= rt[i + 1] && rt[i] > 0 && rt[i + 1] > rt[i]) {
         w = (log(lt) - log(rt[i])) / (log(rt[i + 1]) - log(rt[i])); eq = exp(log(re[i]) + w * (log(re[i + 1]) - log(re[i])))
@@ -129,11 +130,12 @@ if [ -n "$nvccPid" ]; then
 else echo "== cub: no nvcc on PATH, CUB's side not run"; fi
 step clustered 90 "$bin/clustered_bench" --scene "$bin/scenes/atrium/atrium.gltf" --width $width --height $height --lights $lights --frames 5
 # The G-buffer's variants beside the default (100k lights) (the G-buffer pass is bound by its colour writes there).
-step clustered_gbuffer 60 bash -c "for v in '' '--half-gbuffer' '--depth-prepass' '--half-gbuffer --depth-prepass'; do echo \"# variant: \${v:-default}\";
+step clustered_gbuffer 60 bash -c "for v in '' '--half-gbuffer' '--depth-prepass' '--half-gbuffer --depth-prepass' '--compact-gbuffer --depth-prepass'; do echo \"# variant: \${v:-default}\";
   '$bin/clustered_bench' --scene '$bin/scenes/atrium/atrium.gltf' --width $width --height $height --lights $gbufferLights --modes clustered --frames 5 \$v || exit 1; done"
 step es3_frame 90 bash "$here/clustering/gpu_frame_time.sh" "$bin" $frames $width $height 6450
+# Steps from 4: the light volume's time must fall inside the march's sweep for the equal-time comparison.
 step media 90 bash -c "cd '$bin' && ./lightwire-media-eval --scene scenes/fog/fog.gltf --width $width --height $height \
-  --shadow-map $mapSize --frames $mediaFrames --strata 8 --out '$out/media'"
+  --shadow-map $mapSize --frames $mediaFrames --strata 8 --steps 4 8 16 32 64 128 256 --out '$out/media'"
 # The grid beside the default on the front of bench/clustering/grid_sweep.py (cube slices: fewer lighting
 # computations, more assignment time); the GPU's frame time decides between them.
 MODES=clustered CLIENT_FLAGS="--slice-depth 1" step es3_frame_cube_slices 90 bash "$here/clustering/gpu_frame_time.sh" "$bin" $frames $width $height 6450
