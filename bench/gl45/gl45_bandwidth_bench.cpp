@@ -14,7 +14,6 @@
 //   gl45_bandwidth_bench                                   # N = 2^24, 2^26, 2^28 (what fits)
 //   gl45_bandwidth_bench --min-log2 28 --max-log2 28 --workgroups 1056,4224 --runs 9
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -26,6 +25,7 @@
 
 #include "client/gl/shader.h"
 #include "client/gl45/gl45_context.h"
+#include "bench/gl45/gpu_timing.h"
 
 namespace {
 
@@ -181,32 +181,8 @@ int main(int argc, char** argv) {
         glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT | GL_BUFFER_UPDATE_BARRIER_BIT);
     }
     Buffer sum = makeBuffer(4, GL_DYNAMIC_STORAGE_BIT);
-    lw::gl::Query query = lw::gl::Query::create();
 
-    auto timeMs = [&](auto body) {
-        std::vector<double> ms, wall;
-        for (int r = -1; r < runs; ++r) {
-            glFinish();
-            const auto start = std::chrono::steady_clock::now();
-            glBeginQuery(GL_TIME_ELAPSED, query.handle());
-            body();
-            glEndQuery(GL_TIME_ELAPSED);
-            glFinish();
-            const auto end = std::chrono::steady_clock::now();
-            GLuint64 ns = 0;
-            glGetQueryObjectui64v(query.handle(), GL_QUERY_RESULT, &ns);
-            if (r >= 0) {
-                ms.push_back(double(ns) * 1e-6);
-                wall.push_back(std::chrono::duration<double, std::milli>(end - start).count());
-            }
-        }
-        std::sort(ms.begin(), ms.end());
-        std::sort(wall.begin(), wall.end());
-        // llvmpipe answers GL_TIME_ELAPSED with ~0: the glFinish-bounded wall time stands in (as in
-        // gl45_primitives_bench)
-        const double gpu = ms[ms.size() / 2], cpu = wall[wall.size() / 2];
-        return gpu >= 0.01 * cpu ? gpu : cpu;
-    };
+    auto timeMs = [&](auto body) { return lw::bench::medianGpuMs(runs, [] {}, body); };
 
     std::printf("runs: median of %d after 1 warm-up; tile %u elements; GB/s counts bytes read (+ written)\n\n", runs, kTile);
     std::printf("%-8s %-5s %-12s %-8s %-5s %7s %10s %9s\n", "storage", "N", "order", "lanes", "op", "P", "ms", "GB/s");

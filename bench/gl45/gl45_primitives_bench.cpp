@@ -23,6 +23,7 @@
 
 #include "client/gl45/gl45_context.h"
 #include "client/gl45/gpu_primitives.h"
+#include "bench/gl45/gpu_timing.h"
 
 namespace {
 
@@ -84,35 +85,6 @@ bool wants(const Args& a, const char* op) {
 
 Buffer makeBuffer(size_t elements) {
     return lw::gl45::createBuffer(elements * 4);
-}
-
-// Median GPU milliseconds of `body`, with `prepare` run (untimed) before each run.
-// llvmpipe answers GL_TIME_ELAPSED with ~0: then the wall time (glFinish to glFinish) stands in.
-template <class Prepare, class Body>
-double timeGpu(int runs, Prepare prepare, Body body) {
-    lw::gl::Query query = lw::gl::Query::create();
-    std::vector<double> ms, wall;
-    for (int r = -1; r < runs; ++r) {  // r = -1: warm-up (program compile, buffer growth)
-        prepare();
-        glFinish();
-        const auto start = std::chrono::steady_clock::now();
-        glBeginQuery(GL_TIME_ELAPSED, query.handle());
-        body();
-        glEndQuery(GL_TIME_ELAPSED);
-        glFinish();
-        const auto end = std::chrono::steady_clock::now();
-        GLuint64 ns = 0;
-        glGetQueryObjectui64v(query.handle(), GL_QUERY_RESULT, &ns);
-        if (r >= 0) {
-            ms.push_back(double(ns) * 1e-6);
-            wall.push_back(std::chrono::duration<double, std::milli>(end - start).count());
-        }
-    }
-    std::sort(ms.begin(), ms.end());
-    std::sort(wall.begin(), wall.end());
-    // (llvmpipe's "elapsed" is ~0: a real GPU's is never below 1 % of the glFinish-bounded wall time here)
-    const double gpu = ms[ms.size() / 2], cpu = wall[wall.size() / 2];
-    return gpu >= 0.01 * cpu ? gpu : cpu;
 }
 
 void row(const char* op, size_t n, double ms, double bytes, size_t temp) {
@@ -178,7 +150,7 @@ int main(int argc, char** argv) {
         const size_t n = size_t(1) << k;
         const auto n32 = uint32_t(n);
         if (wants(args, "copy")) {
-            const double ms = timeGpu(args.runs, [] {}, [&] {
+            const double ms = lw::bench::medianGpuMs(args.runs, [] {}, [&] {
                 glCopyNamedBufferSubData(a.handle(), b.handle(), 0, 0, GLsizeiptr(n * 4));
             });
             row("copy", n, ms, 8.0 * double(n), 0);
@@ -189,7 +161,7 @@ int main(int argc, char** argv) {
             for (auto& x : host) x = (rng() & 1u) != 0 ? (rng() | 1u) : 0u;
             upload(a, host);
             const size_t kept = size_t(std::count_if(host.begin(), host.end(), [](uint32_t x) { return x != 0; }));
-            const double ms = timeGpu(args.runs, [] {}, [&] { prims->compact(a, b, n32, nullptr, count, 0); });
+            const double ms = lw::bench::medianGpuMs(args.runs, [] {}, [&] { prims->compact(a, b, n32, nullptr, count, 0); });
             row("compact 50%", n, ms, 4.0 * double(n + kept), prims->temporaryBytes(lw::gl45::GpuPrimitives::Op::Compact, n32));
             if (args.verify) {
                 uint32_t m = 0;
@@ -210,7 +182,7 @@ int main(int argc, char** argv) {
             std::vector<uint32_t> host(n);
             for (auto& x : host) x = rng() & 0xffu;
             upload(a, host);
-            const double ms = timeGpu(args.runs, [] {}, [&] { prims->exclusiveScan(a, b, n32); });
+            const double ms = lw::bench::medianGpuMs(args.runs, [] {}, [&] { prims->exclusiveScan(a, b, n32); });
             row("exclusive scan", n, ms, 8.0 * double(n), prims->temporaryBytes(lw::gl45::GpuPrimitives::Op::Scan, n32));
             if (args.verify) {
                 std::vector<uint32_t> got(n);
@@ -232,7 +204,7 @@ int main(int argc, char** argv) {
             std::vector<uint32_t> host(n);
             for (auto& x : host) x = rng();
             upload(pristine, host);
-            const double ms = timeGpu(
+            const double ms = lw::bench::medianGpuMs(
                 args.runs,
                 [&] { glCopyNamedBufferSubData(pristine.handle(), a.handle(), 0, 0, GLsizeiptr(n * 4)); },
                 [&] { prims->radixSort(a, kv ? &values : nullptr, n32, 32); });
