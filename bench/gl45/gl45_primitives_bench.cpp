@@ -9,7 +9,6 @@
 //   gl45_primitives_bench --min-log2 24 --max-log2 28 --runs 15 --ops copy,compact,scan,sort
 //   gl45_primitives_bench --workgroups 1056 --items 16 --radix-bits 8 --shared
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
