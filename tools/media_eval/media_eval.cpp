@@ -81,6 +81,12 @@ double median(std::vector<double> v) {
     return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
 }
 
+// Per pixel of a pass: samples that passed the depth and stencil tests, fragment-shader invocations
+// (-1: not counted here).
+struct Fragments {
+    double samplesPassed = 0.0, shaderInvocations = -1.0;
+};
+
 struct Timing {
     double wallMs = 0.0, gpuMs = -1.0;  // gpuMs < 0: no plausible timer-query result
     double firstMs = -1.0;              // the first call, shader compilation included
@@ -319,7 +325,7 @@ int main(int argc, char** argv) {
         return 1;
     }
     const std::string device = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
-    const bool fragmentStatistics = context->hasExtension("GL_ARB_pipeline_statistics_query");
+    const bool shaderStatistics = context->hasExtension("GL_ARB_pipeline_statistics_query");
     // Software rasterisers answer timer queries with numbers unrelated to the work (a 16-step march of
     // 19k pixels "in 0.07 ms" on llvmpipe): there, only the glFinish-bracketed wall time means anything.
     const bool software = device.find("llvmpipe") != std::string::npos || device.find("softpipe") != std::string::npos;
@@ -358,17 +364,19 @@ int main(int argc, char** argv) {
     renderer->renderRayMarch(camera, target.framebuffer(), width, height, convergedSteps);
     const Image converged = target.readLinear();
     csv << "scene,device,method,steps,shadow_map,shadow_bias,width,height,ms,wall_ms,gpu_ms,shared_ms,rel_l1,rel_rmse,"
-           "rel_l1_vs_shadowmap,first_ms,phase_g,triangles\n";
-    auto row = [&](const std::string& method, int n, const Timing& t, const Image& img, uint64_t triangles) {
+           "rel_l1_vs_shadowmap,first_ms,phase_g,triangles,samples_passed_per_pixel,shader_invocations_per_pixel\n";
+    auto row = [&](const std::string& method, int n, const Timing& t, const Image& img, uint64_t triangles, const Fragments& f) {
         const double ms = t.gpuMs >= 0.0 ? t.gpuMs : t.wallMs;
         const double sharedMs = sharedTime.gpuMs >= 0.0 ? sharedTime.gpuMs : sharedTime.wallMs;
         const double l1 = relativeL1(img, ref), rmse = relativeRmse(img, ref), l1sm = relativeL1(img, converged);
-        csv << fmt::format("{},\"{}\",{},{},{},{},{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.5f},{:.5f},{:.5f},{:.2f},{},{}\n", scene.name,
+        csv << fmt::format("{},\"{}\",{},{},{},{},{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.5f},{:.5f},{:.5f},{:.2f},{},{},{:.3f},{:.3f}\n", scene.name,
                            device, method, n, shadowMap, shadowBias, width, height, ms, t.wallMs, t.gpuMs, sharedMs, l1, rmse,
-                           l1sm, t.firstMs, g, triangles);
+                           l1sm, t.firstMs, g, triangles, f.samplesPassed, f.shaderInvocations);
         std::printf("%-16s %4d steps  %9.3f ms (first call %.0f ms)  rel L1 %.4f  rel RMSE %.4f  rel L1 vs %d-step march %.4f",
                     method.c_str(), n, ms, t.firstMs, l1, rmse, convergedSteps, l1sm);
         if (triangles > 0) std::printf("  %llu triangles", static_cast<unsigned long long>(triangles));
+        if (f.samplesPassed > 0.0) std::printf("  %.2f samples passed a pixel", f.samplesPassed);
+        if (f.shaderInvocations > 0.0) std::printf(", %.2f shader invocations", f.shaderInvocations);
         std::printf("\n");
     };
     std::printf("%s, %dx%d, shadow map %d, phase g %g, %s; shared passes %.3f ms\n", scene.name.c_str(), width, height, shadowMap,
@@ -378,7 +386,7 @@ int main(int argc, char** argv) {
                     "(Paper II's closed form): its error includes the anisotropy; rel L1 vs the march is against an "
                     "HG march too\n",
                     double(g));
-    row("reference", strata / 4, Timing{refSeconds * 1e3, -1.0}, coarse, 0);
+    row("reference", strata / 4, Timing{refSeconds * 1e3, -1.0}, coarse, 0, Fragments{});
 
     // `tessellate`: the light volume's dynamic tessellation (row "lightvolume") or its fixed grid
     // ("lightvolume-grid"); ignored by the ray march.
@@ -401,26 +409,33 @@ int main(int argc, char** argv) {
         Timing t = timePass(frames, !software, pass);
         t.firstMs = firstMs;
         glClearNamedFramebufferfv(target.framebuffer(), GL_COLOR, 0, zero);
-        // What the pass drew (after tessellation): its triangles, and where the context counts them
-        // (GL_ARB_pipeline_statistics_query), the fragments it shaded.
-        GLuint queries[2] = {};
-        glGenQueries(2, queries);
+        // What the pass drew (after tessellation): its triangles, the samples that passed the depth and
+        // stencil tests (GL_SAMPLES_PASSED, one sample a pixel here: hidden boundaries counted in the
+        // stencil are not among them) and, where the context counts them
+        // (GL_ARB_pipeline_statistics_query), the fragment-shader invocations (helpers of partly covered
+        // 2x2 quads included; llvmpipe counts them before the depth test).
+        GLuint queries[3] = {};
+        glGenQueries(3, queries);
         glBeginQuery(GL_PRIMITIVES_GENERATED, queries[0]);
-        if (fragmentStatistics) glBeginQuery(GL_FRAGMENT_SHADER_INVOCATIONS_ARB, queries[1]);
+        glBeginQuery(GL_SAMPLES_PASSED, queries[1]);
+        if (shaderStatistics) glBeginQuery(GL_FRAGMENT_SHADER_INVOCATIONS_ARB, queries[2]);
         pass();
-        if (fragmentStatistics) glEndQuery(GL_FRAGMENT_SHADER_INVOCATIONS_ARB);
+        if (shaderStatistics) glEndQuery(GL_FRAGMENT_SHADER_INVOCATIONS_ARB);
+        glEndQuery(GL_SAMPLES_PASSED);
         glEndQuery(GL_PRIMITIVES_GENERATED);
-        GLuint64 triangles = 0, fragments = 0;
+        GLuint64 triangles = 0, samples = 0, invocations = 0;
         glGetQueryObjectui64v(queries[0], GL_QUERY_RESULT, &triangles);
-        if (fragmentStatistics) glGetQueryObjectui64v(queries[1], GL_QUERY_RESULT, &fragments);
-        glDeleteQueries(2, queries);
-        if (fragmentStatistics)
-            std::printf("  %s: %.2f fragments shaded a pixel\n", name.c_str(), double(fragments) / (double(width) * height));
+        glGetQueryObjectui64v(queries[1], GL_QUERY_RESULT, &samples);
+        if (shaderStatistics) glGetQueryObjectui64v(queries[2], GL_QUERY_RESULT, &invocations);
+        glDeleteQueries(3, queries);
+        const double pixels = double(width) * height;
+        const Fragments fragments{double(samples) / pixels, shaderStatistics ? double(invocations) / pixels : -1.0};
         const Image img = target.readLinear();
         writePfm(std::filesystem::path(outDir) / (name + ".pfm"), img, error);
         writePng(std::filesystem::path(outDir) / (name + ".png"), img, 4.0f, error);
         const bool lightVolume = method == media::VolumetricMethod::LightVolume;
-        row(!lightVolume ? "raymarch" : tessellate ? "lightvolume" : "lightvolume-grid", n, t, img, lightVolume ? triangles : 0);
+        row(!lightVolume ? "raymarch" : tessellate ? "lightvolume" : "lightvolume-grid", n, t, img, lightVolume ? triangles : 0,
+            fragments);
         return true;
     };
     // The light volume as it ships (dynamic tessellation), then its fixed grid: the same boundary at
