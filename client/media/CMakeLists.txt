@@ -1,9 +1,9 @@
 # Participating media on desktop GL 4.5 (issue 7; thesis §3.1 Paper II): volumetric shadows from
 # polygonal light volumes, and the shadow-map ray-marching baseline; thesis §3.2 Paper III: multiple
 # scattering from a light propagation volume on compute (lpv.*). Desktop TUs: LW_GL_DESKTOP makes
-# client/gl/gl.h pick <GL/glcorearb.h>. airlight.glsl and light_volume_grid.glsl are not stages of their own:
-# they are prepended to the shaders that use them at run time (GLSL has no #include), so glslang validation of these files is left to
-# the GL tests that compile every program.
+# client/gl/gl.h pick <GL/glcorearb.h>. airlight.glsl and light_volume_grid.glsl are not stages of their
+# own: they are prepended to the shaders that use them at run time (GLSL has no #include), so glslang
+# validation of these files is left to the GL tests that compile every program.
 set(LIGHTWIRE_MEDIA_SHADERS
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/airlight.glsl
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/scene.vert

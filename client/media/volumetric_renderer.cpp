@@ -238,7 +238,6 @@ void VolumetricRenderer::computeTessellationLevels(const Volume& v) {
     const double cells = maxTheta * double(gridSize_ - 1) / (4.44 * std::max(double(tanOuter), 1e-6));
     int farFlat = 1;
     while (farFlat * 2 <= settings_.tessellationPatchCells && double(farFlat * 2) <= cells) farFlat *= 2;
-    farFlatCells_ = farFlat;
     glProgramUniform1i(p, loc(p, "uPatches"), patches_);
     glProgramUniform1f(p, loc(p, "uTolerance"), settings_.tessellationTolerance);
     glProgramUniform1i(p, loc(p, "uFarFlatCells"), farFlat);

@@ -64,9 +64,10 @@ struct VolumetricSettings {
     // (client/media/shaders/light_volume_surface.frag). Needs a target whose colour attachment 0 is a
     // texture or renderbuffer (not the default framebuffer); otherwise every boundary is shaded.
     bool countHiddenBoundaries = true;
-    // How far a grid vertex may lie off its block's plane and still count as flat, relative to its
-    // distance from the light: the largest shift of the lit boundary the tessellation allows
-    // (lightwire-media-eval --tess-tolerance measures the error and triangles against it).
+    // How far the surface points a block's grid vertices read from the shadow map may lie off the plane
+    // through its corners' points and the block still count as flat, relative to their distance from
+    // the light (light_volume_levels.comp; lightwire-media-eval --tess-tolerance measures the error and
+    // triangles against it).
     float tessellationTolerance = 1e-3f;
     // Relative slack on shadow-map distances, so that the lit volume's boundary and the ray-march test
     // sit just behind lit surfaces instead of fighting them (the scene-distance clamp removes the rest).
@@ -128,8 +129,8 @@ public:
     // null instead.
     size_t gpuBytes() const;
     // Triangles of the fixed grid per light volume: 2 (N-1)^2 grid + 4 (N-1) fan, N = lightVolumeGridSize();
-    // with dynamic tessellation the upper bound of what it draws (a GL_PRIMITIVES_GENERATED query
-    // around renderLightVolumes counts what it did).
+    // with dynamic tessellation what the fixed grid of its size would draw (a GL_PRIMITIVES_GENERATED
+    // query around renderLightVolumes counts what it does).
     size_t lightVolumeTriangles() const {
         const size_t n = size_t(gridSize_);
         return 2 * (n - 1) * (n - 1) + 4 * (n - 1);
@@ -178,15 +179,14 @@ private:
     gl::VertexArray sceneVao_, gridVao_, emptyVao_;
     gl::Buffer sceneVertices_, sceneIndices_, gridIndices_;
     GLsizei sceneIndexCount_ = 0;
-    GLsizei indexCount_ = 0;  // of gridIndices_: the whole grid and fan, or the fan alone (dynamic)
+    GLsizei indexCount_ = 0;  // of gridIndices_: the fixed grid and its fan (none with dynamic tessellation)
     int gridSize_ = 0;
-    int meshGridSize_ = 0;       // the grid gridIndices_ was built for, and its mode
+    int meshGridSize_ = 0;       // the grid the mesh (index buffer or patch levels) was built for, and its mode
     bool meshDynamic_ = false;
     // Dynamic tessellation: patch program, level pass, one level per patch (reused for every light).
     gl::Program tessProgram_, levelsProgram_;
     gl::Buffer levels_;
     int patches_ = 0;        // along each side
-    int farFlatCells_ = 0;   // widest unoccluded block the level pass may flatten
     int patchesPerDraw_ = 0; // 0: all patches in one draw (a driver workaround otherwise, see there)
     size_t sceneBytes_ = 0;
 

@@ -3,9 +3,10 @@
 // PATCH_CELLS / s for the largest block size s (a power of two) at which every s x s block of its grid
 // is flat, so that the block's two triangles stand in for its 2 s^2 fine ones. A block is flat when the
 // surface points its (s + 1)^2 grid vertices read (lightVolumeTexelPoint: where the shadow map saw the
-// surface) lie within uTolerance * (distance from the light) of the plane through its corners' points, or when none of them is occluded and the block is at most uFarFlatCells wide (they then
-// lie on the far sphere, and volumetric_renderer.cpp picks uFarFlatCells so that a flat block's sag
-// stays inside kLightVolumeFarSlack, above the range where the airlight ends).
+// surface) lie within uTolerance * (distance from the light) of the plane through its corners' points,
+// or when none of them is occluded and the block is at most uFarFlatCells wide (they then lie on the
+// far sphere, and volumetric_renderer.cpp picks uFarFlatCells so that a flat block's sag stays inside
+// kLightVolumeFarSlack, above the range where the airlight ends).
 // s = 1 (level PATCH_CELLS) is the fixed grid itself and always allowed.
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) writeonly buffer Levels { uint levels[]; };
@@ -14,12 +15,12 @@ uniform float uTolerance;
 uniform int uFarFlatCells;
 
 #define SIDE (PATCH_CELLS + 1)
-shared vec4 sVertex[SIDE * SIDE];  // xyz position, w = 1 where unoccluded
+shared vec4 sVertex[SIDE * SIDE];  // xyz surface point, w = 1 where unoccluded
 shared uint sRejected;             // bit k: some 2^k x 2^k block is not flat
 
 vec4 vertexAt(ivec2 local) { return sVertex[local.y * SIDE + local.x]; }
 
-// Whether grid vertex q lies flat in the s x s block whose lower corner is `b`.
+// Whether surface point q lies flat in the s x s block whose lower corner is `b`.
 bool flatIn(ivec2 b, int s, vec4 q) {
     vec4 c00 = vertexAt(b), c10 = vertexAt(b + ivec2(s, 0)), c01 = vertexAt(b + ivec2(0, s)), c11 = vertexAt(b + ivec2(s, s));
     float unoccluded = c00.w + c10.w + c01.w + c11.w + q.w;
