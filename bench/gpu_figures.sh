@@ -59,6 +59,12 @@ summary() {
         if (c == "") printf "primitives %-15s 2^%s: %s ms (no CUB figure)   target <= %.2fx CUB\n", op, top, g, tgt[op]
         else printf "primitives %-15s 2^%s: %s ms, CUB %s ms = %.2fx   target <= %.2fx %s\n", op, top, g, c, g / c, tgt[op], (g / c <= tgt[op] ? "met" : "MISSED") } }
   ' "$out/primitives.txt" "$([ -f "$out/cub.txt" ] && echo "$out/cub.txt" || echo /dev/null)" 2>/dev/null
+  # The streaming yardstick: Paper I's chunked order with consecutive threads on consecutive vectors (at
+  # sizes with no more tiles than workgroups both orders are one tile a workgroup: the bench prints those
+  # as interleaved).
+  awk '$1 == "dynamic" && $4 == "striped" { order[$3] = 1; line[$3, $5] = sprintf("GL compute streaming, %s u32, chunked: %s %s GB/s", $2, $5, $8) }
+    END { o = ("chunked" in order) ? "chunked" : "interleaved"; if ((o, "read") in line) print line[o, "read"]; if ((o, "copy") in line) print line[o, "copy"] }' \
+    "$out/bandwidth.txt" 2>/dev/null
   # GL 4.5 clustered: the header names the columns; the last five are MiB.
   awk '
     /bvh\+asg/ && !p { for (i = 1; i <= NF; ++i) if ($i == "bvh+asg") p = i; next }
@@ -96,6 +102,12 @@ summary() {
       printf "  equal time, against %s: the light volume'"'"'s %.3f ms lies outside the ray-marching sweep (%.3f ... %.3f ms)\n", against, lt, rt[1], rt[n] }
   ' <(sed 's/"[^"]*"/device/g' "$out/media/media_eval.csv" 2>/dev/null)
   done
+  # The hidden-boundary count against shading every boundary (samples passing the depth and stencil tests).
+  awk -F, '
+    FNR == 1 { for (i = 1; i <= NF; ++i) col[$i] = i; next }
+    $(col["method"]) == "lightvolume" { ms[++k] = $(col["ms"]); sp[k] = $(col["samples_passed_per_pixel"]) }
+    END { if (k == 2) printf "light volume, hidden boundaries counted: %s ms, %s samples shaded a pixel; all shaded: %s ms, %s a pixel\n", ms[1], sp[1], ms[2], sp[2] }
+  ' <(sed 's/"[^"]*"/device/g' "$out/media/media_eval.csv" 2>/dev/null) <(sed 's/"[^"]*"/device/g' "$out/media_shade_hidden/media_eval.csv" 2>/dev/null)
   for t in primitives_test clustered_test; do
     [ -f "$out/$t.txt" ] && echo "$t: $(grep -E '^\[  (PASSED|FAILED)  \]' "$out/$t.txt" | tr '\n' ' ')"
   done
@@ -124,6 +136,9 @@ if command -v nvcc >/dev/null; then
   nvccPid=$!
 fi
 step primitives 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5
+# What GL compute streams in the primitives' own access patterns: their yardstick (the copy row runs on a
+# copy engine on NVIDIA).
+[ -x "$bin/gl45_bandwidth_bench" ] && step bandwidth 60 "$bin/gl45_bandwidth_bench" --min-log2 "${logs[1]}" --max-log2 "${logs[1]}" --runs 5 --workgroups 1056
 if [ -n "$nvccPid" ]; then
   if wait "$nvccPid"; then step cub 40 "$out/cub_primitives_bench" "$cubRuns" "${logs[1]}" "${logs[0]}"
   else echo "== cub: nvcc failed ($out/nvcc.txt)"; failed+=(cub); fi
@@ -133,6 +148,9 @@ step clustered 90 "$bin/clustered_bench" --scene "$bin/scenes/atrium/atrium.gltf
 step clustered_gbuffer 60 bash -c "for v in '' '--half-gbuffer' '--depth-prepass' '--half-gbuffer --depth-prepass' '--compact-gbuffer --depth-prepass'; do echo \"# variant: \${v:-default}\";
   '$bin/clustered_bench' --scene '$bin/scenes/atrium/atrium.gltf' --width $width --height $height --lights $gbufferLights --modes clustered --frames 5 \$v || exit 1; done"
 step es3_frame 90 bash "$here/clustering/gpu_frame_time.sh" "$bin" $frames $width $height 6450
+# The light volume shading every boundary, the hidden ones too: what the stencil count saves.
+step media_shade_hidden 60 bash -c "cd '$bin' && ./lightwire-media-eval --scene scenes/fog/fog.gltf --width $width --height $height \
+  --shadow-map $mapSize --frames $mediaFrames --strata 8 --steps 16 --shade-hidden-boundaries --out '$out/media_shade_hidden'"
 # Steps from 4: the light volume's time must fall inside the march's sweep for the equal-time comparison.
 step media 90 bash -c "cd '$bin' && ./lightwire-media-eval --scene scenes/fog/fog.gltf --width $width --height $height \
   --shadow-map $mapSize --frames $mediaFrames --strata 8 --steps 4 8 16 32 64 128 256 --out '$out/media'"

@@ -25,5 +25,7 @@ expect '^ES 3.0 client, clustered, --slice-depth 1 \(cube slices\): [0-9.]+ ms m
 expect '^light volume \(shadow map 256, dynamic tessellation, [0-9]+ triangles; fixed grid [0-9.]+ ms\): [0-9.]+ ms, rel. L1 [0-9.]+'
 expect '^  (ray marching at equal time|equal time), against the reference: '
 expect '^  (ray marching at equal time|equal time), against the 4096-step march: '
+expect '^light volume, hidden boundaries counted: [0-9.]+ ms, [0-9.]+ samples shaded a pixel; all shaded: [0-9.]+ ms, [0-9.]+ a pixel'
+expect '^GL compute streaming, 2\^17 u32, chunked: read [0-9.]+ GB/s'
 [ $status = 0 ] && echo "summary complete"
 exit $status
