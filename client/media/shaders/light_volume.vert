@@ -3,7 +3,7 @@
 // no vertex buffer. Vertex ids 0 .. N*N-1 are the grid (light_volume_grid.glsl), vertex id N*N is the
 // apex at the light: the index buffer fans it to the rim, which closes the volume (it is star-shaped
 // around the light, so the grid plus the fan is a closed surface that every ray from the light leaves
-// once). With dynamic tessellation only the fan comes through here; light_volume.tese places the grid.
+// once). The fixed grid only: with dynamic tessellation light_volume.tese places grid and fan.
 uniform mat4 uClipFromWorld;
 // Captured by VolumetricRenderer::captureLightVolume (transform feedback), unused otherwise.
 layout(xfb_buffer = 0, xfb_offset = 0, xfb_stride = 12) out vec3 vWorld;
