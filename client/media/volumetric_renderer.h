@@ -135,7 +135,6 @@ public:
         const size_t n = size_t(gridSize_);
         return 2 * (n - 1) * (n - 1) + 4 * (n - 1);
     }
-    bool dynamicTessellation() const { return settings_.dynamicTessellation; }
     // The triangles renderLightVolumes draws for volume i (world positions, three per triangle, as
     // wound), captured with transform feedback after the level pass: for tests of the surface's closure
     // and for tools. Needs the shadow maps rendered.
