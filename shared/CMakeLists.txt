@@ -12,4 +12,4 @@ target_link_libraries(lightwire_shared
 target_sources(lightwire_shared PRIVATE cluster.cpp cluster_assign.cpp cluster_heatmap.cpp worker_pool.cpp)
 target_link_libraries(lightwire_shared PUBLIC Threads::Threads)
 # Participating media: homogeneous medium and the closed-form airlight (thesis §3, Paper II).
-target_sources(lightwire_shared PRIVATE medium.cpp light_volume.cpp)
+target_sources(lightwire_shared PRIVATE medium.cpp airlight_table.cpp light_volume.cpp)

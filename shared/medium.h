@@ -121,10 +121,18 @@ std::complex<R> expE1(std::complex<R> z) {
 
 }  // namespace detail
 
+// The integral from a to infinity, Int_0^inf exp(-T u) / (1 + (a + u)^2) du = Im[exp(z) E1(z)] at
+// z = T (a - i), for T > 0 and a > 0: airlightIntegral's j is tail(a0) - exp(-T W) tail(a0 + W).
+template <class R>
+R airlightTail(R T, R a) {
+    return std::imag(detail::expE1(std::complex<R>(T * a, -T)));
+}
+
 // Int_{t0}^{t1} exp(-beta (t + d(t))) / d(t)^2 dt for d(t) = sqrt(h^2 + (t - tc)^2), t1 may be +inf.
 // beta >= 0, h > 0 (clamp it first), 0 <= t0. Never NaN or Inf for finite inputs with h > 0.
-template <class R>
-R airlightIntegral(R beta, R tc, R h, R t0, R t1) {
+// `tail(T, a)` evaluates airlightTail (above; airlightIntegral) or a table of it (shared/airlight_table.h).
+template <class R, class Tail>
+R airlightIntegralWith(R beta, R tc, R h, R t0, R t1, const Tail& tail) {
     if (!(t1 > t0) || !(h > R(0))) return R(0);
     const R s0 = t0 - tc;
     const R d0 = std::sqrt(h * h + s0 * s0);
@@ -162,15 +170,19 @@ R airlightIntegral(R beta, R tc, R h, R t0, R t1) {
         // No extinction (or h so small it does not matter): the angle subtended, atan(a0 + W) - atan(a0).
         j = infinite ? std::atan2(R(1), a0) : std::atan2(w, R(1) + a0 * (a0 + w));
     } else {
-        using C = std::complex<R>;
-        j = std::imag(detail::expE1(C(T * a0, -T)));
+        j = tail(T, a0);
         if (!infinite) {
             const R decay = std::exp(-T * w);
-            if (decay > R(0)) j -= decay * std::imag(detail::expE1(C(T * (a0 + w), -T)));
+            if (decay > R(0)) j -= decay * tail(T, a0 + w);
         }
         j = std::max(j, R(0));  // the integrand is positive; rounding must not make it negative
     }
     return scale * j;
+}
+
+template <class R>
+R airlightIntegral(R beta, R tc, R h, R t0, R t1) {
+    return airlightIntegralWith(beta, tc, h, t0, t1, [](R T, R a) { return airlightTail(T, a); });
 }
 
 // One view ray against one light, precomputed once: ray parameter of the closest approach (tc), the

@@ -11,6 +11,7 @@
 
 #include "client/gl/shader.h"
 #include "media_shaders_embedded.h"
+#include "shared/airlight_table.h"
 #include "shared/light_volume.h"
 #include "shared/log.h"
 
@@ -19,9 +20,13 @@ namespace {
 
 // Shadow maps hold radial distance; where nothing was drawn they keep this ("unoccluded").
 constexpr float kNoSurface = 1e30f;
-std::string withAirlight(const char* fragmentBody) {
-    return std::string("#version 450 core\n") + kShader_airlight_glsl + "\n" + fragmentBody;
+// `table`: the airlight's tail from shared/airlight_table.h's texture instead of the closed form.
+std::string withAirlight(const char* fragmentBody, bool table = false) {
+    return std::string("#version 450 core\n") + (table ? "#define AIRLIGHT_TABLE 1\n" : "") + kShader_airlight_glsl + "\n" +
+           fragmentBody;
 }
+// Texture units: the scene distance, the light's shadow map, the airlight table.
+constexpr GLuint kAirlightTableUnit = 2;
 // The stages that place light-volume grid vertices share light_volume_grid.glsl (and the patch width).
 std::string withGrid(const char* body, int patchCells) {
     return fmt::format("#version 450 core\n#define PATCH_CELLS {}\n{}\n{}", patchCells, kShader_light_volume_grid_glsl, body);
@@ -103,13 +108,13 @@ std::unique_ptr<VolumetricRenderer> VolumetricRenderer::create(const Scene& scen
 
     r->distanceProgram_ = gl::compileProgram(kShader_scene_vert, kShader_distance_frag, "scene.vert+distance.frag", error);
     if (!r->distanceProgram_) return nullptr;
-    r->lightVolumeProgram_ = gl::compileProgram(withGrid(kShader_light_volume_vert, settings.tessellationPatchCells), withAirlight(kShader_light_volume_frag),
+    r->lightVolumeProgram_ = gl::compileProgram(withGrid(kShader_light_volume_vert, settings.tessellationPatchCells), withAirlight(kShader_light_volume_frag, settings.airlightTable),
                                                 "light_volume.vert+light_volume.frag", error);
     if (!r->lightVolumeProgram_) return nullptr;
     r->rayMarchProgram_ = gl::compileProgram(kShader_fullscreen_vert, withAirlight(kShader_ray_march_frag),
                                              "fullscreen.vert+ray_march.frag", error);
     if (!r->rayMarchProgram_) return nullptr;
-    r->surfaceProgram_ = gl::compileProgram(kShader_fullscreen_vert, withAirlight(kShader_light_volume_surface_frag),
+    r->surfaceProgram_ = gl::compileProgram(kShader_fullscreen_vert, withAirlight(kShader_light_volume_surface_frag, settings.airlightTable),
                                             "fullscreen.vert+light_volume_surface.frag", error);
     if (!r->surfaceProgram_) return nullptr;
 
@@ -142,6 +147,15 @@ std::unique_ptr<VolumetricRenderer> VolumetricRenderer::create(const Scene& scen
     glVertexArrayElementBuffer(vaos[0], names[1]);
 
     if (!r->ensureLightVolumeMesh(error)) return nullptr;
+    if (settings.airlightTable) {
+        // Linear filtering between samples is the table's interpolation (AirlightTable::lookup).
+        const AirlightTable table = buildAirlightTable();
+        r->airlightTable_ = createTexture2D(GL_R32F, table.angles, table.radii);
+        glTextureParameteri(r->airlightTable_.handle(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+        glTextureParameteri(r->airlightTable_.handle(), GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+        glTextureSubImage2D(r->airlightTable_.handle(), 0, 0, 0, table.angles, table.radii, GL_RED, GL_FLOAT, table.ratio.data());
+        r->airlightTableBytes_ = table.ratio.size() * sizeof(float);
+    }
 
     for (uint32_t i : marked) {
         Volume v;
@@ -162,7 +176,7 @@ std::unique_ptr<VolumetricRenderer> VolumetricRenderer::create(const Scene& scen
 
 size_t VolumetricRenderer::gpuBytes() const {
     const size_t n = size_t(settings_.shadowMapSize);
-    return sceneBytes_ + size_t(indexCount_) * 4 + size_t(patches_) * size_t(patches_) * 4 + volumes_.size() * n * n * 8 +
+    return sceneBytes_ + airlightTableBytes_ + size_t(indexCount_) * 4 + size_t(patches_) * size_t(patches_) * 4 + volumes_.size() * n * n * 8 +
            size_t(sceneWidth_) * sceneHeight_ * 8;
 }
 
@@ -177,7 +191,8 @@ bool VolumetricRenderer::ensureLightVolumeMesh(std::string& error) {
     if (n == meshGridSize_ && dynamic == meshDynamic_) return true;
     if (dynamic && !tessProgram_) {
         tessProgram_ = gl::compileTessellationProgram(kShader_light_volume_patch_vert, withGrid(kShader_light_volume_tesc, cells),
-                                                      withGrid(kShader_light_volume_tese, cells), withAirlight(kShader_light_volume_frag),
+                                                      withGrid(kShader_light_volume_tese, cells),
+                                                      withAirlight(kShader_light_volume_frag, settings_.airlightTable),
                                                       "light_volume_patch.vert+.tesc+.tese+light_volume.frag", error);
         if (!tessProgram_) return false;
         levelsProgram_ = gl::compileComputeProgram(withGrid(kShader_light_volume_levels_comp, cells), "light_volume_levels.comp", error);
@@ -351,9 +366,10 @@ void beginAdditivePass(GLuint targetFramebuffer, int width, int height) {
     glBlendFunc(GL_ONE, GL_ONE);
 }
 
-void VolumetricRenderer::renderLightVolumes(const Camera& camera, GLuint targetFramebuffer, int width, int height) {
+void VolumetricRenderer::renderLightVolumes(const Camera& camera, GLuint targetFramebuffer, int width, int height,
+                                            gl::PassTimer* timer) {
     const glm::mat4 clip = camera.clipFromView(float(width) / float(height)) * camera.viewFromWorld();
-    drawLightVolumes(clip, camera.position, targetFramebuffer, width, height, nullptr, nullptr);
+    drawLightVolumes(clip, camera.position, targetFramebuffer, width, height, nullptr, nullptr, timer);
 }
 
 std::vector<glm::vec3> VolumetricRenderer::captureLightVolume(size_t i) {
@@ -373,7 +389,7 @@ std::vector<glm::vec3> VolumetricRenderer::captureLightVolume(size_t i) {
     glEnable(GL_RASTERIZER_DISCARD);
     // Any complete framebuffer: nothing reaches it.
     const GLuint fb = sceneFramebuffer_ ? sceneFramebuffer_.handle() : volumes_[i].framebuffer.handle();
-    drawLightVolumes(glm::mat4(1.0f), glm::vec3(0.0f), fb, 1, 1, &volumes_[i], &capture);
+    drawLightVolumes(glm::mat4(1.0f), glm::vec3(0.0f), fb, 1, 1, &volumes_[i], &capture, nullptr);
     glDisable(GL_RASTERIZER_DISCARD);
     std::vector<glm::vec3> out(capture.written * 3);
     if (!out.empty()) glGetNamedBufferSubData(name, 0, GLsizeiptr(out.size() * 12), out.data());
@@ -405,7 +421,10 @@ void VolumetricRenderer::recordDraw(Capture* capture, Draw&& draw) {
 }
 
 void VolumetricRenderer::drawLightVolumes(const glm::mat4& clip, const glm::vec3& eye, GLuint targetFramebuffer, int width,
-                                          int height, const Volume* only, Capture* capture) {
+                                          int height, const Volume* only, Capture* capture, gl::PassTimer* timer) {
+    auto begin = [&](const char* name) {
+        if (timer) timer->begin(name);
+    };
     const bool dynamic = settings_.dynamicTessellation;
     // The grid uniforms (light_volume_grid.glsl) on every program that places grid vertices.
     auto setGrid = [&](GLuint p, const Volume& v, const SpotShadowFrame& frame) {
@@ -421,6 +440,7 @@ void VolumetricRenderer::drawLightVolumes(const glm::mat4& clip, const glm::vec3
     glProgramUniformMatrix4fv(drawProgram, loc(drawProgram, "uClipFromWorld"), 1, GL_FALSE, glm::value_ptr(clip));
     glProgramUniform3fv(drawProgram, loc(drawProgram, "uEye"), 1, glm::value_ptr(eye));
     glProgramUniform1i(drawProgram, loc(drawProgram, "uSceneDistance"), 0);
+    glProgramUniform1i(drawProgram, loc(drawProgram, "uAirlightTable"), GLint(kAirlightTableUnit));
     if (dynamic) glProgramUniform1i(drawProgram, loc(drawProgram, "uPatches"), patches_);
     for (const Volume& v : volumes_) {
         if (only != nullptr && &v != only) continue;
@@ -428,6 +448,7 @@ void VolumetricRenderer::drawLightVolumes(const glm::mat4& clip, const glm::vec3
         setGrid(drawProgram, v, frame);
         glBindTextureUnit(1, v.distance.handle());
         if (dynamic) {
+            begin("LightVolumeLevels");
             setGrid(levelsProgram_.handle(), v, frame);
             computeTessellationLevels(v);
             glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
@@ -436,6 +457,7 @@ void VolumetricRenderer::drawLightVolumes(const glm::mat4& clip, const glm::vec3
         // against the scene (no writes), back faces +1 and front faces -1 where it fails
         // (light_volume_surface.frag adds their airlight after).
         const GLuint counted = capture == nullptr && settings_.countHiddenBoundaries ? volumeFramebuffer(targetFramebuffer) : 0;
+        begin("LightVolumeBoundaries");
         beginAdditivePass(counted != 0 ? counted : targetFramebuffer, width, height);
         if (counted != 0) {
             const GLint zero = 0;
@@ -453,6 +475,7 @@ void VolumetricRenderer::drawLightVolumes(const glm::mat4& clip, const glm::vec3
         // then sits in front of the scene, where the boundary is.
         glEnable(GL_DEPTH_CLAMP);
         glBindTextureUnit(0, sceneDistance_.handle());
+        if (airlightTable_) glBindTextureUnit(kAirlightTableUnit, airlightTable_.handle());
         glBindVertexArray(gridVao_.handle());
         if (dynamic) {
             // the grid's patches, then the fan's (light_volume.tesc)
@@ -470,6 +493,7 @@ void VolumetricRenderer::drawLightVolumes(const glm::mat4& clip, const glm::vec3
         }
         if (counted != 0) {
             // One airlight to the surface where the count says it is lit.
+            begin("LightVolumeSurface");
             glDisable(GL_DEPTH_TEST);
             glDepthMask(GL_TRUE);
             glStencilFunc(GL_EQUAL, 1, 0xff);
@@ -480,12 +504,14 @@ void VolumetricRenderer::drawLightVolumes(const glm::mat4& clip, const glm::vec3
             glProgramUniform3fv(p, loc(p, "uEye"), 1, glm::value_ptr(eye));
             glProgramUniform2f(p, loc(p, "uViewportSize"), float(width), float(height));
             glProgramUniform1i(p, loc(p, "uSceneDistance"), 0);
+            glProgramUniform1i(p, loc(p, "uAirlightTable"), GLint(kAirlightTableUnit));
             glUseProgram(p);
             glBindVertexArray(emptyVao_.handle());
             glDrawArrays(GL_TRIANGLES, 0, 3);
             glDisable(GL_STENCIL_TEST);
         }
     }
+    if (timer) timer->end();
     glDisable(GL_DEPTH_CLAMP);
     glDisable(GL_BLEND);
 }

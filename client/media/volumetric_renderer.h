@@ -64,6 +64,11 @@ struct VolumetricSettings {
     // (client/media/shaders/light_volume_surface.frag). Needs a target whose colour attachment 0 is a
     // texture or renderbuffer (not the default framebuffer); otherwise every boundary is shaded.
     bool countHiddenBoundaries = true;
+    // The light volume's airlight reads its transcendental, the tail exp(z) E1(z), from a 128 x 512
+    // table (shared/airlight_table.h, 256 KiB) instead of evaluating the closed form's series or
+    // continued fraction per fragment: within 1.2e-5 of the tail, relative to the ray's airlight.
+    // lightwire-media-eval --closed-form-airlight measures both.
+    bool airlightTable = true;
     // How far the surface points a block's grid vertices read from the shadow map may lie off the plane
     // through its corners' points and the block still count as flat, relative to their distance from
     // the light (light_volume_levels.comp; lightwire-media-eval --tess-tolerance measures the error and
@@ -106,7 +111,10 @@ public:
     // The pieces of render(), for benchmarks that time them apart. renderSceneDistance first.
     void renderSceneDistance(const Camera& camera, int width, int height);
     void renderShadowMaps(const std::vector<Light>& lights);
-    void renderLightVolumes(const Camera& camera, GLuint targetFramebuffer, int width, int height);
+    // `timer` (optional): per volume, LightVolumeLevels (dynamic tessellation's level pass),
+    // LightVolumeBoundaries (the volume's draw) and LightVolumeSurface (the hidden boundaries' airlight).
+    void renderLightVolumes(const Camera& camera, GLuint targetFramebuffer, int width, int height,
+                            gl::PassTimer* timer = nullptr);
     void renderRayMarch(const Camera& camera, GLuint targetFramebuffer, int width, int height, int steps);
 
     size_t volumetricLightCount() const { return volumes_.size(); }
@@ -165,7 +173,7 @@ private:
     };
     // renderLightVolumes for every volume, or for `only` into `capture`.
     void drawLightVolumes(const glm::mat4& clip, const glm::vec3& eye, GLuint targetFramebuffer, int width, int height,
-                          const Volume* only, Capture* capture);
+                          const Volume* only, Capture* capture, gl::PassTimer* timer);
     template <class Draw>
     void recordDraw(Capture* capture, Draw&& draw);
     void setLightUniforms(GLuint program, const Volume& v) const;
@@ -188,6 +196,8 @@ private:
     int patches_ = 0;        // along each side
     int patchesPerDraw_ = 0; // 0: all patches in one draw (a driver workaround otherwise, see there)
     size_t sceneBytes_ = 0;
+    gl::Texture airlightTable_;  // R32F, linear (settings_.airlightTable)
+    size_t airlightTableBytes_ = 0;
 
     // Camera scene distance (R32F) + depth-stencil, resized on demand.
     gl::Texture sceneDistance_;

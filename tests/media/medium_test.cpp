@@ -15,6 +15,9 @@
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
+
+#include "shared/airlight_table.h"
 #include "shared/medium.h"
 #include "shared/scene.h"
 
@@ -163,6 +166,53 @@ TEST(Airlight, ExtremeInputsGiveFiniteNonNegative) {
                     EXPECT_TRUE(std::isfinite(v) && v >= 0.0) << beta << " " << h << " " << tc << " " << t1 << " -> " << v;
                     EXPECT_TRUE(std::isfinite(vf) && vf >= 0.0f) << beta << " " << h << " " << tc << " " << t1 << " -> " << vf;
                 }
+}
+
+// shared/airlight_table.h: the table follows the tail it samples over the whole (T, a) quadrant that
+// the passes reach (T = beta h from 1e-9 to 1e5, a from 0 to 1e7), the limits included.
+TEST(AirlightTable, FollowsTheTailEverywhere) {
+    const AirlightTable table = buildAirlightTable();
+    double worst = 0.0;
+    std::string where;
+    auto check = [&](double T, double a) {
+        const double ref = T > 0.0 ? airlightTail<double>(T, a) : std::atan2(1.0, a);
+        const double got = table.lookup(float(T), float(a));
+        ASSERT_TRUE(std::isfinite(got) && got > 0.0) << "T=" << T << " a=" << a;
+        // float inputs: a rounded to 2^-24 moves the tail by up to that, relative.
+        const double e = std::abs(got - ref) / ref;
+        if (e > worst) worst = e, where = fmt::format("T={} a={}", T, a);
+    };
+    for (int i = 0; i <= 160; ++i)
+        for (int k = 0; k <= 120; ++k) {
+            const double T = std::pow(10.0, -9.0 + 14.0 * i / 160.0);
+            check(T, std::pow(10.0, -6.0 + 13.0 * k / 120.0));
+            check(T, 3.0 * k / 120.0);  // a ~ 1, linearly: where a0 sits for segments near the light
+        }
+    for (double a : {0.0, 1e-7, 1.0, 1e7}) check(0.0, a);
+    EXPECT_LT(worst, 3e-5) << "worst at " << where;
+}
+
+// The integral through the table, in float as on the GPU, against the double closed form. Where the
+// difference of two tails cancels, the table's error is relative to the unoccluded airlight of the ray
+// from t0 on (what the light volume's boundary terms add up to), not to the segment's own value.
+TEST(AirlightTable, IntegralThroughTheTableStaysAccurate) {
+    const AirlightTable table = buildAirlightTable();
+    auto tail = [&](float T, float a) { return table.lookup(T, a); };
+    const double inf = std::numeric_limits<double>::infinity();
+    for (const Case& c : stiffCases()) {
+        if (c.t1 > 1e4 && !std::isinf(c.t1)) continue;  // kilometre rays: float t resolution, not the formula
+        const double ref = airlightIntegral<double>(c.beta, c.tc, c.h, c.t0, c.t1);
+        const double rayFromT0 = airlightIntegral<double>(c.beta, c.tc, c.h, c.t0, inf);
+        const float got = airlightIntegralWith<float>(float(c.beta), float(c.tc), float(c.h), float(c.t0), float(c.t1), tail);
+        ASSERT_TRUE(std::isfinite(got) && got >= 0.0f) << c.what;
+        if (ref < 1e-30) {
+            EXPECT_LT(got, 1e-28f) << c.what;
+            continue;
+        }
+        // 2e-3 of the value as FloatInstantiationStaysAccurate allows float inputs, 3e-5 of the ray's.
+        EXPECT_NEAR(got, ref, 2e-3 * ref + 3e-5 * rayFromT0)
+            << c.what << ": beta=" << c.beta << " tc=" << c.tc << " h=" << c.h << " [" << c.t0 << ", " << c.t1 << "]";
+    }
 }
 
 TEST(Airlight, SpotIntervalsMatchDenseSampling) {

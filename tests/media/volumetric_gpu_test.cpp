@@ -331,6 +331,47 @@ TEST_F(VolumetricGpu, CountingHiddenBoundariesLeavesTheSameImage) {
     }
 }
 
+TEST_F(VolumetricGpu, AirlightTableLeavesTheSameImage) {
+    // The tail read from shared/airlight_table.h's texture against the closed form per fragment, from a
+    // nearly clear medium to a dense one (open spot light) and in the fog hall from its camera and from
+    // inside the beam. What may differ: the table's 1.2e-5 of each boundary's tail, which the boundaries'
+    // signed sum carries into pixels whose airlight is a small difference of large terms.
+    Camera inBeam = fogScene().camera;
+    inBeam.position = {-5.2f, 3.7f, 0.3f};
+    inBeam.target = {0.0f, 1.5f, -1.0f};
+    struct View {
+        Scene scene;
+        Camera camera;
+        std::string name;
+    };
+    std::vector<View> views;
+    for (float beta : {1e-6f, 1e-2f, 1.0f, 10.0f}) {
+        Scene open = test::openSpotScene(glm::vec3(beta));
+        const Camera camera = open.camera;
+        views.push_back({std::move(open), camera, fmt::format("open_beta{}", beta)});
+    }
+    views.push_back({fogScene(), fogScene().camera, "fog"});
+    views.push_back({fogScene(), inBeam, "fog_inside"});
+    for (const View& view : views) {
+        Image images[2];
+        for (const bool table : {true, false}) {
+            VolumetricSettings settings;
+            settings.shadowMapSize = 128;
+            settings.airlightTable = table;
+            std::string error;
+            auto r = VolumetricRenderer::create(view.scene, settings, error);
+            ASSERT_NE(r, nullptr) << error;
+            images[table ? 0 : 1] = render(*r, view.scene, view.camera, VolumetricMethod::LightVolume, 0,
+                                           view.name + (table ? "_table" : "_closed_form"));
+        }
+        ASSERT_GT(total(images[1]), 0.0) << view.name;
+        ASSERT_TRUE(allFinite(images[0])) << view.name;
+        const double d = relativeL1(images[0], images[1]);
+        std::printf("%s: airlight table vs closed form rel L1 %.2e\n", view.name.c_str(), d);
+        EXPECT_LT(d, 2e-4) << view.name;  // measured 5e-7 ... 7e-5 on llvmpipe, the largest inside the beam
+    }
+}
+
 TEST_F(VolumetricGpu, LightVolumeSurfaceIsClosed) {
     // Both meshes of the fog hall's light volume, its pillars and window included: the fixed grid, and
     // the dynamic tessellation at the default tolerance and at 0 (every patch at full level, only the

@@ -32,6 +32,7 @@
 
 #include "client/gl/egl_context.h"
 #include "client/gl/render_target.h"
+#include "client/gl/timer.h"
 #include "client/media/lpv.h"
 #include "client/media/volumetric_renderer.h"
 #include "server/embree_scene.h"
@@ -86,6 +87,36 @@ double median(std::vector<double> v) {
 struct Fragments {
     double samplesPassed = 0.0, shaderInvocations = -1.0;
 };
+
+// Where a pass's time goes: the median GPU time of each named part (summed over lights) over `frames` runs of `pass(timer)`,
+// printed on one line (timer queries cannot nest in timePass's, so these are runs of their own).
+template <class F>
+void printPassBreakdown(int frames, F&& pass) {
+    gl::PassTimer timer;
+    if (!timer.gpuTimersAvailable()) return;
+    std::vector<std::string> names;
+    std::vector<std::vector<double>> ms;
+    for (int i = 0; i < frames; ++i) {
+        pass(timer);
+        timer.endFrame();
+        timer.flush();
+        // A part repeats once per light: its frame's time is the sum.
+        std::vector<double> frame(names.size(), 0.0);
+        for (const gl::PassTiming& p : timer.latest()) {
+            if (!p.hasGpu) continue;
+            const size_t k = size_t(std::find(names.begin(), names.end(), p.name) - names.begin());
+            if (k == names.size()) names.push_back(p.name), ms.emplace_back(), frame.push_back(0.0);
+            frame[k] += p.gpuMs;
+        }
+        for (size_t k = 0; k < frame.size(); ++k) ms[k].push_back(frame[k]);
+    }
+    std::printf("%16s", "passes:");
+    for (size_t k = 0; k < names.size(); ++k) {
+        std::sort(ms[k].begin(), ms[k].end());
+        std::printf("  %s %.3f ms", names[k].c_str(), ms[k][ms[k].size() / 2]);
+    }
+    std::printf("\n");
+}
 
 struct Timing {
     double wallMs = 0.0, gpuMs = -1.0;  // gpuMs < 0: no plausible timer-query result
@@ -154,6 +185,10 @@ int main(int argc, char** argv) {
     app.add_flag("--shade-hidden-boundaries", shadeHidden,
                  "shade the light volume's boundaries behind the visible surface too, instead of counting them in the "
                  "stencil buffer (VolumetricSettings::countHiddenBoundaries off)");
+    bool closedFormAirlight = false;
+    app.add_flag("--closed-form-airlight", closedFormAirlight,
+                 "light volumes: evaluate the airlight's exp(z) E1(z) in closed form per fragment instead of reading "
+                 "its table (VolumetricSettings::airlightTable off)");
     int patchCells = media::VolumetricSettings{}.tessellationPatchCells;
     app.add_option("--patch-cells", patchCells, "dynamic tessellation: grid cells along a patch's side (its finest level)")
         ->check(CLI::IsMember({4, 8, 16, 32}))
@@ -336,6 +371,7 @@ int main(int argc, char** argv) {
     vs.tessellationTolerance = tessTolerance;
     vs.tessellationPatchCells = patchCells;
     vs.countHiddenBoundaries = !shadeHidden;
+    vs.airlightTable = !closedFormAirlight;
     auto renderer = media::VolumetricRenderer::create(scene, vs, error);
     if (!renderer) {
         std::fprintf(stderr, "volumetric renderer: %s\n", error.empty() ? "no volumetric light" : error.c_str());
@@ -381,6 +417,13 @@ int main(int argc, char** argv) {
     };
     std::printf("%s, %dx%d, shadow map %d, phase g %g, %s; shared passes %.3f ms\n", scene.name.c_str(), width, height, shadowMap,
                 double(g), device.c_str(), sharedTime.gpuMs >= 0.0 ? sharedTime.gpuMs : sharedTime.wallMs);
+    if (!software) printPassBreakdown(frames, [&](gl::PassTimer& timer) {
+        timer.begin("SceneDistance");
+        renderer->renderSceneDistance(camera, width, height);
+        timer.begin("ShadowMap");
+        renderer->renderShadowMaps(lights);
+        timer.end();
+    });
     if (g != 0.0f)
         std::printf("phase g = %g: the reference and the ray march are Henyey-Greenstein, the light volume isotropic "
                     "(Paper II's closed form): its error includes the anisotropy; rel L1 vs the march is against an "
@@ -436,6 +479,9 @@ int main(int argc, char** argv) {
         const bool lightVolume = method == media::VolumetricMethod::LightVolume;
         row(!lightVolume ? "raymarch" : tessellate ? "lightvolume" : "lightvolume-grid", n, t, img, lightVolume ? triangles : 0,
             fragments);
+        if (lightVolume && !software) printPassBreakdown(frames, [&](gl::PassTimer& timer) {
+            renderer->renderLightVolumes(camera, target.framebuffer(), width, height, &timer);
+        });
         return true;
     };
     // The light volume as it ships (dynamic tessellation), then its fixed grid: the same boundary at

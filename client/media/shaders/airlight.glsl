@@ -1,6 +1,7 @@
 // Single-scattering airlight of one point/spot light in a homogeneous isotropic medium (thesis §3,
 // Sun et al. 2005), a line-by-line float transliteration of lw::airlightIntegral<float> in
-// shared/medium.h (see there for the derivation): tests/media compare the two.
+// shared/medium.h (see there for the derivation): tests/media compare the two. With AIRLIGHT_TABLE
+// defined, the tail comes from a table (lw::airlightIntegralWith and AirlightTable::lookup).
 // Version-less: prepended to light_volume.frag, ray_march.frag and airlight_unshadowed.frag after the
 // #version line, and assembled at build time into the ES 3.0 client's light_volume.frag (client/CMakeLists.txt).
 
@@ -10,6 +11,20 @@ const float kAirlightMinDistance = 1e-3;  // kAirlightMinDistanceMeters: rays th
 vec2 cmul(vec2 a, vec2 b) { return vec2(a.x * b.x - a.y * b.y, a.x * b.y + a.y * b.x); }
 vec2 cdiv(vec2 a, vec2 b) { return vec2(a.x * b.x + a.y * b.y, a.y * b.x - a.x * b.y) / dot(b, b); }
 
+#ifdef AIRLIGHT_TABLE
+// airlightTail(T, a) = Im[exp(z) E1(z)], z = T (a - i), from shared/airlight_table.h's table (the twin of
+// AirlightTable::lookup; see there for the axes and the stored ratio): one filtered fetch.
+uniform sampler2D uAirlightTable;  // R32F, linear filtering
+float airlightTail(float T, float a) {
+    float phi = atan(1.0, a);
+    float q = 1.0 + a * a;
+    float c = pow(T * sqrt(q), 1.0 / 3.0);
+    vec2 size = vec2(textureSize(uAirlightTable, 0));
+    vec2 xy = clamp(vec2(phi / (0.5 * kPi), c / (1.0 + c)), 0.0, 1.0);
+    float ratio = textureLod(uAirlightTable, (xy * (size - 1.0) + 0.5) / size, 0.0).r;
+    return ratio * phi / (1.0 + phi * T * q);
+}
+#else
 // exp(z) E1(z), Re z >= 0: series below |z| = 2, fixed-depth continued fraction above (depths as in
 // detail::expE1<float>).
 vec2 expE1(vec2 z) {
@@ -29,6 +44,10 @@ vec2 expE1(vec2 z) {
     for (int k = depth; k >= 1; --k) f = cdiv(vec2(float(k * k), 0.0), z + vec2(float(2 * k + 1), 0.0) - f);
     return cdiv(vec2(1.0, 0.0), z + vec2(1.0, 0.0) - f);
 }
+
+// Im[exp(z) E1(z)] at z = T (a - i): lw::airlightTail.
+float airlightTail(float T, float a) { return expE1(vec2(T * a, -T)).y; }
+#endif
 
 // Int_{t0}^{t1} exp(-beta (t + d)) / d^2 dt, d = sqrt(h^2 + (t - tc)^2); t1 finite here (callers cut
 // at the range sphere).
@@ -58,9 +77,9 @@ float airlightIntegral(float beta, float tc, float h, float t0, float t1) {
     } else if (T < 1e-30) {
         j = atan(w, 1.0 + a0 * (a0 + w));
     } else {
-        j = expE1(vec2(T * a0, -T)).y;
+        j = airlightTail(T, a0);
         float decay = exp(-T * w);
-        if (decay > 0.0) j -= decay * expE1(vec2(T * (a0 + w), -T)).y;
+        if (decay > 0.0) j -= decay * airlightTail(T, a0 + w);
         j = max(j, 0.0);
     }
     return scale * j;
