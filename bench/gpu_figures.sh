@@ -145,7 +145,7 @@ if [ -n "$nvccPid" ]; then
 else echo "== cub: no nvcc on PATH, CUB's side not run"; fi
 step clustered 90 "$bin/clustered_bench" --scene "$bin/scenes/atrium/atrium.gltf" --width $width --height $height --lights $lights --frames 5
 # The G-buffer's variants beside the default (100k lights) (the G-buffer pass is bound by its colour writes there).
-step clustered_gbuffer 60 bash -c "for v in '' '--half-gbuffer' '--depth-prepass' '--half-gbuffer --depth-prepass' '--compact-gbuffer --depth-prepass'; do echo \"# variant: \${v:-default}\";
+step clustered_gbuffer 60 bash -c "for v in '' '--no-depth-prepass' '--half-gbuffer' '--compact-gbuffer'; do echo \"# variant: \${v:-default}\";
   '$bin/clustered_bench' --scene '$bin/scenes/atrium/atrium.gltf' --width $width --height $height --lights $gbufferLights --modes clustered --frames 5 \$v || exit 1; done"
 step es3_frame 90 bash "$here/clustering/gpu_frame_time.sh" "$bin" $frames $width $height 6450
 # The light volume shading every boundary, the hidden ones too: what the stencil count saves.

@@ -62,7 +62,7 @@ struct Args {
     bool pageTable = false;
     bool halfGBuffer = false;
     bool compactGBuffer = false;
-    bool depthPrepass = false;
+    bool depthPrepass = lw::gl45::GpuClusterConfig{}.depthPrepass;
 };
 
 // Flags through CLI11, as every other tool of the project: a bad value names the flag, --help lists them.
@@ -88,7 +88,8 @@ Args parse(int argc, char** argv) {
     app.add_flag("--page-table", a.pageTable, "active clusters through the page table instead of dense flags");
     app.add_flag("--half-gbuffer", a.halfGBuffer, "normal and albedo in RGBA16F instead of RGBA32F");
     app.add_flag("--compact-gbuffer", a.compactGBuffer, "normal in RGB10_A2 and albedo in RGBA8 (overrides --half-gbuffer)");
-    app.add_flag("--depth-prepass", a.depthPrepass, "a depth-only pass before the G-buffer, which then writes each pixel once");
+    app.add_flag("--depth-prepass,!--no-depth-prepass", a.depthPrepass,
+                 "a depth-only pass before the G-buffer, which then writes each pixel once (on by default)");
     app.add_flag("--5d", a.fiveD, "5D cluster keys (position and normal cone)");
     app.add_option("--normal-grid", a.normalGrid, "normal cells per cube face for 5D")->check(CLI::Range(1, 16))->capture_default_str();
     app.add_flag("--lighting-table", a.lightingTable, "lighting computations of exact, tiled, 3D and 5D clustering along the scene's camera path instead of timings");

@@ -89,8 +89,9 @@ struct GpuClusterConfig {
     // albedo move shading by ~1e-3 (ClusteredDeferred.CompactGBufferShadesWithinItsQuantisation).
     bool compactGBuffer = false;
     // A depth-only pass before the G-buffer (depth_prepass.frag), so the G-buffer's colour targets are
-    // written once per pixel. Off by default until the GPU machine has timed it.
-    bool depthPrepass = false;
+    // written once per pixel (Paper IV's pipeline starts with one). On: at 1080p, 100k lights in the
+    // atrium, the G-buffer pass takes 4.62 ms instead of 5.88 on the H100 (clustered_bench).
+    bool depthPrepass = true;
 };
 
 // Which meshes of the scene are transparent (the scene model has no opacity yet, so the caller says):

@@ -17,7 +17,7 @@ expect '^primitives compact 50% +2\^17: [0-9.]+ ms'
 expect '^primitives exclusive scan +2\^17: [0-9.]+ ms'
 expect '^primitives sort keys u32 +2\^17: [0-9.]+ ms'
 expect '^GL 4.5 clustered deferred, +1000 lights: BVH build \+ assignment [0-9.]+ ms, frame [0-9.]+ ms \(GPU\), [0-9.]+ lights per sample \(exact [0-9.]+\), memory [0-9.]+ MiB'
-for v in default --half-gbuffer --depth-prepass '--half-gbuffer --depth-prepass' '--compact-gbuffer --depth-prepass'; do
+for v in default --no-depth-prepass --half-gbuffer --compact-gbuffer; do
   expect "^GL 4.5 clustered deferred, 1000 lights, $v: G-buffer ([0-9.]+|-) ms, frame [0-9.]+ ms \\(GPU\\)"
 done
 for mode in clustered tiled brute; do expect "^ES 3.0 client, $mode, [0-9]+ lights: [0-9.]+ ms median GPU frame"; done
