@@ -73,6 +73,24 @@ Image analyticImage(const Scene& scene, const Camera& camera) {
 }
 
 
+// Standing in the fog hall's sun shaft, behind the window, looking into the hall.
+Camera fogCameraInBeam() {
+    Camera inBeam = fogScene().camera;
+    inBeam.position = {-5.2f, 3.7f, 0.3f};
+    inBeam.target = {0.0f, 1.5f, -1.0f};
+    return inBeam;
+}
+
+// The light volume of `scene` from `camera` with a renderer made for `settings` (empty on failure, with
+// the failure recorded).
+Image renderLightVolume(const Scene& scene, const Camera& camera, const VolumetricSettings& settings, const std::string& name) {
+    std::string error;
+    auto r = VolumetricRenderer::create(scene, settings, error);
+    EXPECT_NE(r, nullptr) << error;
+    if (!r) return Image();
+    return render(*r, scene, camera, VolumetricMethod::LightVolume, 0, name);
+}
+
 class VolumetricGpu : public ::testing::Test {
 protected:
     void SetUp() override {
@@ -209,9 +227,7 @@ TEST_F(VolumetricGpu, EyeInsideTheLitVolume) {
 
     // And in the fog hall, standing in the sun's shaft behind the window.
     const Scene& fog = fogScene();
-    Camera inBeam = fog.camera;
-    inBeam.position = {-5.2f, 3.7f, 0.3f};
-    inBeam.target = {0.0f, 1.5f, -1.0f};
+    const Camera inBeam = fogCameraInBeam();
     auto rf = VolumetricRenderer::create(fog, settings, error);
     ASSERT_NE(rf, nullptr) << error;
     const Image lvf = render(*rf, fog, inBeam, VolumetricMethod::LightVolume, 0, "fog_inside_lightvolume");
@@ -309,19 +325,13 @@ TEST_F(VolumetricGpu, CountingHiddenBoundariesLeavesTheSameImage) {
     // against shading every boundary: the same sum, up to boundaries the depth test puts on the other
     // side of a surface they touch (a view from the fog hall's camera and one from inside the beam).
     const Scene& fog = fogScene();
-    Camera inBeam = fog.camera;  // as EyeInsideTheLitVolume stands in the sun's shaft
-    inBeam.position = {-5.2f, 3.7f, 0.3f};
-    inBeam.target = {0.0f, 1.5f, -1.0f};
-    for (const Camera& camera : {fog.camera, inBeam}) {
+    for (const Camera& camera : {fog.camera, fogCameraInBeam()}) {
         Image images[2];
         for (const bool count : {true, false}) {
             VolumetricSettings settings;
             settings.shadowMapSize = 256;
             settings.countHiddenBoundaries = count;
-            std::string error;
-            auto r = VolumetricRenderer::create(fog, settings, error);
-            ASSERT_NE(r, nullptr) << error;
-            images[count ? 0 : 1] = render(*r, fog, camera, VolumetricMethod::LightVolume, 0, count ? "fog_counted" : "fog_shaded");
+            images[count ? 0 : 1] = renderLightVolume(fog, camera, settings, count ? "fog_counted" : "fog_shaded");
         }
         ASSERT_GT(total(images[1]), 0.0);
         const double d = relativeL1(images[0], images[1]);
@@ -336,9 +346,6 @@ TEST_F(VolumetricGpu, AirlightTableLeavesTheSameImage) {
     // nearly clear medium to a dense one (open spot light) and in the fog hall from its camera and from
     // inside the beam. What may differ: the table's 1.2e-5 of each boundary's tail, which the boundaries'
     // signed sum carries into pixels whose airlight is a small difference of large terms.
-    Camera inBeam = fogScene().camera;
-    inBeam.position = {-5.2f, 3.7f, 0.3f};
-    inBeam.target = {0.0f, 1.5f, -1.0f};
     struct View {
         Scene scene;
         Camera camera;
@@ -351,18 +358,15 @@ TEST_F(VolumetricGpu, AirlightTableLeavesTheSameImage) {
         views.push_back({std::move(open), camera, fmt::format("open_beta{}", beta)});
     }
     views.push_back({fogScene(), fogScene().camera, "fog"});
-    views.push_back({fogScene(), inBeam, "fog_inside"});
+    views.push_back({fogScene(), fogCameraInBeam(), "fog_inside"});
     for (const View& view : views) {
         Image images[2];
         for (const bool table : {true, false}) {
             VolumetricSettings settings;
             settings.shadowMapSize = 128;
             settings.airlightTable = table;
-            std::string error;
-            auto r = VolumetricRenderer::create(view.scene, settings, error);
-            ASSERT_NE(r, nullptr) << error;
-            images[table ? 0 : 1] = render(*r, view.scene, view.camera, VolumetricMethod::LightVolume, 0,
-                                           view.name + (table ? "_table" : "_closed_form"));
+            images[table ? 0 : 1] = renderLightVolume(view.scene, view.camera, settings,
+                                                      view.name + (table ? "_table" : "_closed_form"));
         }
         ASSERT_GT(total(images[1]), 0.0) << view.name;
         ASSERT_TRUE(allFinite(images[0])) << view.name;
