@@ -110,7 +110,8 @@ int main(int argc, char** argv) {
     std::printf("context: %s\nprimitives: %s\n", ctx->description().c_str(), prims->description().c_str());
 
     // The largest N that fits: the SSBO binding limit, and (NVIDIA) free memory for in + out + the sort's
-    // ping-pong keys and values + a pristine copy of the keys + the upload staging buffer: 7 buffers of N.
+    // ping-pong keys and values + a pristine copy of the keys + the upload staging buffer: 7 buffers of N
+    // at most.
     int maxLog2 = args.maxLog2;
     if (maxLog2 == 0) {
         // Software rasterisers (CI) would take minutes per row past 2^22.
@@ -127,7 +128,11 @@ int main(int argc, char** argv) {
     std::printf("%-14s %-5s %11s %10s %9s %9s %14s\n", "op", "N", "elements", "ms", "Gelem/s", "GB/s", "temp bytes");
 
     const size_t maxN = size_t(1) << maxLog2;
-    Buffer a = makeBuffer(maxN), b = makeBuffer(maxN), pristine = makeBuffer(maxN);
+    // Only the buffers the chosen ops need. The kernels' step past 2^25 (README) moves with the buffers
+    // a run holds, not only with N (H100: compaction at 2^27 0.56 ms in a run holding 512 MiB buffers,
+    // 1.75 ms in one holding 1 GiB buffers), so a run holds nothing that no op reads.
+    const bool sorts = wants(args, "sort") || wants(args, "sortkv");
+    Buffer a = makeBuffer(maxN), b = makeBuffer(maxN), pristine = sorts ? makeBuffer(maxN) : Buffer();
     Buffer staging = args.directUpload ? Buffer() : makeBuffer(maxN);
     // Inputs reach the GPU through `staging` and a device copy: NVIDIA's driver may move a buffer that
     // takes large CPU uploads to system memory, or shadow it, which the timed kernels then pay for.
