@@ -66,8 +66,9 @@ struct VolumetricSettings {
     bool countHiddenBoundaries = true;
     // The light volume's airlight reads its transcendental, the tail exp(z) E1(z), from a 128 x 512
     // table (shared/airlight_table.h, 256 KiB) instead of evaluating the closed form's series or
-    // continued fraction per fragment: within 1.2e-5 of the tail, relative to the ray's airlight.
-    // lightwire-media-eval --closed-form-airlight measures both.
+    // continued fraction per fragment: within 1.2e-5 of the tail, so a boundary's term is off by at most
+    // that share of the airlight of its ray from the boundary on. On the GPU machine the pass takes the
+    // same time either way (its fragments no longer bind it); lightwire-media-eval --closed-form-airlight.
     bool airlightTable = true;
     // How far the surface points a block's grid vertices read from the shadow map may lie off the plane
     // through its corners' points and the block still count as flat, relative to their distance from
