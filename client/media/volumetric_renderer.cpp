@@ -450,6 +450,11 @@ void VolumetricRenderer::drawLightVolumes(const glm::mat4& clip, const glm::vec3
         if (dynamic) {
             begin("LightVolumeLevels");
             setGrid(levelsProgram_.handle(), v, frame);
+            // Patches outside the camera's view pyramid are culled, except for a capture, which wants the
+            // whole surface (and has no camera).
+            const GLuint lp = levelsProgram_.handle();
+            glProgramUniform1i(lp, loc(lp, "uCull"), capture == nullptr && settings_.cullOffScreenPatches ? 1 : 0);
+            glProgramUniformMatrix4fv(lp, loc(lp, "uCullClipFromWorld"), 1, GL_FALSE, glm::value_ptr(clip));
             computeTessellationLevels(v);
             glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
         }

@@ -59,6 +59,10 @@ struct VolumetricSettings {
     // the level pass holds a patch's (cells + 1)^2 points in shared memory). Smaller patches adapt more
     // finely around occluders' silhouettes, at more patches.
     int tessellationPatchCells = 32;
+    // With dynamic tessellation: patches whose grid vertices all lie outside one side of the camera's
+    // view pyramid are culled by the level pass (light_volume_levels.comp), so the parts of a volume
+    // off screen cost no triangles. The image does not change (CullingOffScreenPatchesLeavesTheSameImage).
+    bool cullOffScreenPatches = true;
     // Boundaries of the light volume behind the visible surface are counted in a stencil buffer instead
     // of shaded, and one airlight per lit surface pixel stands in for them
     // (client/media/shaders/light_volume_surface.frag). Needs a target whose colour attachment 0 is a

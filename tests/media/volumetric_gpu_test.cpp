@@ -376,6 +376,43 @@ TEST_F(VolumetricGpu, AirlightTableLeavesTheSameImage) {
     }
 }
 
+TEST_F(VolumetricGpu, CullingOffScreenPatchesLeavesTheSameImage) {
+    // From inside the fog hall's beam, the part of the light volume towards the light is behind the
+    // camera: its patches are culled, fewer triangles are drawn, and every pixel stays as it was.
+    const Scene& fog = fogScene();
+    const Camera camera = fogCameraInBeam();
+    Image images[2];
+    uint64_t triangles[2] = {};
+    for (const bool cull : {true, false}) {
+        VolumetricSettings settings;
+        settings.shadowMapSize = 256;
+        settings.cullOffScreenPatches = cull;
+        std::string error;
+        auto r = VolumetricRenderer::create(fog, settings, error);
+        ASSERT_NE(r, nullptr) << error;
+        images[cull ? 0 : 1] = render(*r, fog, camera, VolumetricMethod::LightVolume, 0, cull ? "fog_inside_culled" : "fog_inside_unculled");
+        gl::RenderTarget target = gl::RenderTarget::create(kWidth, kHeight, true, error);
+        ASSERT_TRUE(target) << error;
+        GLuint query = 0;
+        glGenQueries(1, &query);
+        glBeginQuery(GL_PRIMITIVES_GENERATED, query);
+        r->renderLightVolumes(camera, target.framebuffer(), kWidth, kHeight);
+        glEndQuery(GL_PRIMITIVES_GENERATED);
+        GLuint64 n = 0;
+        glGetQueryObjectui64v(query, GL_QUERY_RESULT, &n);
+        glDeleteQueries(1, &query);
+        triangles[cull ? 0 : 1] = n;
+    }
+    std::printf("from inside the beam: %llu triangles culled, %llu not\n", static_cast<unsigned long long>(triangles[0]),
+                static_cast<unsigned long long>(triangles[1]));
+    EXPECT_LT(triangles[0], triangles[1] * 9 / 10);
+    ASSERT_GT(total(images[1]), 0.0);
+    ASSERT_EQ(images[0].pixels.size(), images[1].pixels.size());
+    size_t differing = 0;
+    for (size_t i = 0; i < images[0].pixels.size(); ++i) differing += images[0].pixels[i] != images[1].pixels[i];
+    EXPECT_EQ(differing, 0u);
+}
+
 TEST_F(VolumetricGpu, LightVolumeSurfaceIsClosed) {
     // Both meshes of the fog hall's light volume, its pillars and window included: the fixed grid, and
     // the dynamic tessellation at the default tolerance and at 0 (every patch at full level, only the

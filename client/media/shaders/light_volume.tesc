@@ -1,7 +1,7 @@
 // #version and PATCH_CELLS are prepended.
 // Tessellation levels of one light-volume patch. Patches 0 .. P^2-1 (id = y * P + x) cover
 // the grid, with levels from light_volume_levels.comp: the patch's own level inside, and on each edge
-// the larger of the two patches that share it, so both sides cut the edge at the same grid vertices,
+// the larger of the two patches that share it (a culled neighbour, level 0, draws nothing), so both sides cut the edge at the same grid vertices,
 // which light_volume.tese places with the same arithmetic: the surface stays closed (no T-junctions).
 // Patches P^2 .. P^2+4P-1 are the fan that closes the volume at the light: one per PATCH_CELLS edges of
 // the grid's border, whose edge v = 0 is that stretch of the border (light_volume.tese puts the rest at
@@ -32,6 +32,13 @@ void main() {
     }
     ivec2 p = ivec2(id % uPatches, id / uPatches);
     float own = levelAt(p);
+    if (own == 0.0) {
+        // culled (light_volume_levels.comp): outer level 0 discards the patch
+        for (int e = 0; e < 4; ++e) gl_TessLevelOuter[e] = 0.0;
+        gl_TessLevelInner[0] = 0.0;
+        gl_TessLevelInner[1] = 0.0;
+        return;
+    }
     int last = uPatches - 1;
     // quads: outer[0] is the edge u = 0, [1] v = 0, [2] u = 1, [3] v = 1 (u along x, v along y)
     gl_TessLevelOuter[0] = p.x == 0 ? full : max(own, levelAt(p - ivec2(1, 0)));

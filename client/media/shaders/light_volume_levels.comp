@@ -8,15 +8,23 @@
 // far sphere, and volumetric_renderer.cpp picks uFarFlatCells so that a flat block's sag stays inside
 // kLightVolumeFarSlack, above the range where the airlight ends).
 // s = 1 (level PATCH_CELLS) is the fixed grid itself and always allowed.
+// Level 0 culls the patch (light_volume.tesc discards it): with uCull, when all its grid vertices lie
+// outside one side plane of the camera's view pyramid (x = +-w, y = +-w in uCullClipFromWorld, planes
+// through the eye, so no near or far plane: the pass clamps depth instead). Every tessellated vertex is
+// one of those grid vertices, so the patch's triangles lie in their hull, where no view ray of the
+// image reaches, and a shared edge's gap can only open there too.
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) writeonly buffer Levels { uint levels[]; };
 uniform int uPatches;
 uniform float uTolerance;
 uniform int uFarFlatCells;
+uniform bool uCull;
+uniform mat4 uCullClipFromWorld;
 
 #define SIDE (PATCH_CELLS + 1)
 shared vec4 sVertex[SIDE * SIDE];  // xyz surface point, w = 1 where unoccluded
 shared uint sRejected;             // bit k: some 2^k x 2^k block is not flat
+shared uint sOutside;              // bit j: every grid vertex is outside side plane j
 
 vec4 vertexAt(ivec2 local) { return sVertex[local.y * SIDE + local.x]; }
 
@@ -36,13 +44,23 @@ bool flatIn(ivec2 b, int s, vec4 q) {
 void main() {
     ivec2 patchId = ivec2(gl_WorkGroupID.xy);
     uint t = gl_LocalInvocationIndex;
-    if (t == 0u) sRejected = 0u;
+    if (t == 0u) {
+        sRejected = 0u;
+        sOutside = 15u;
+    }
+    barrier();
+    uint outside = 15u;
     for (uint q = t; q < uint(SIDE * SIDE); q += 256u) {
         ivec2 local = ivec2(int(q) % SIDE, int(q) / SIDE);
         bool unoccluded;
         vec3 w = lightVolumeTexelPoint(patchId * PATCH_CELLS + local, unoccluded);
         sVertex[q] = vec4(w, unoccluded ? 1.0 : 0.0);
+        if (uCull) {
+            vec4 c = uCullClipFromWorld * vec4(lightVolumeGridVertex(patchId * PATCH_CELLS + local, unoccluded), 1.0);
+            outside &= (c.x < -c.w ? 1u : 0u) | (c.x > c.w ? 2u : 0u) | (c.y < -c.w ? 4u : 0u) | (c.y > c.w ? 8u : 0u);
+        }
     }
+    if (uCull) atomicAnd(sOutside, outside);
     barrier();
     uint rejected = 0u;
     for (uint q = t; q < uint(SIDE * SIDE); q += 256u) {
@@ -61,6 +79,10 @@ void main() {
     atomicOr(sRejected, rejected);
     barrier();
     if (t == 0u) {
+        if (uCull && sOutside != 0u) {
+            levels[patchId.y * uPatches + patchId.x] = 0u;
+            return;
+        }
         int s = PATCH_CELLS;
         while (s > 1 && (sRejected & (1u << uint(findLSB(uint(s))))) != 0u) s /= 2;
         levels[patchId.y * uPatches + patchId.x] = uint(PATCH_CELLS / s);
