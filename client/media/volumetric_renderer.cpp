@@ -462,9 +462,9 @@ void VolumetricRenderer::drawLightVolumes(const glm::mat4& clip, const glm::vec3
         // against the scene (no writes), back faces +1 and front faces -1 where it fails
         // (light_volume_surface.frag adds their airlight after).
         const GLuint counted = capture == nullptr && settings_.countHiddenBoundaries ? volumeFramebuffer(targetFramebuffer) : 0;
-        begin("LightVolumeBoundaries");
         beginAdditivePass(counted != 0 ? counted : targetFramebuffer, width, height);
         if (counted != 0) {
+            begin("LightVolumeStencilClear");
             const GLint zero = 0;
             glClearNamedFramebufferiv(counted, GL_STENCIL, 0, &zero);
             glEnable(GL_DEPTH_TEST);
@@ -478,6 +478,7 @@ void VolumetricRenderer::drawLightVolumes(const glm::mat4& clip, const glm::vec3
         // No near/far clipping: a boundary between the eye and the near plane (eye just inside or outside
         // the lit volume) must still produce its fragment; clamping only changes window depth, which
         // then sits in front of the scene, where the boundary is.
+        begin("LightVolumeBoundaries");
         glEnable(GL_DEPTH_CLAMP);
         glBindTextureUnit(0, sceneDistance_.handle());
         if (airlightTable_) glBindTextureUnit(kAirlightTableUnit, airlightTable_.handle());

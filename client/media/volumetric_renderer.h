@@ -117,7 +117,8 @@ public:
     void renderSceneDistance(const Camera& camera, int width, int height);
     void renderShadowMaps(const std::vector<Light>& lights);
     // `timer` (optional): per volume, LightVolumeLevels (dynamic tessellation's level pass),
-    // LightVolumeBoundaries (the volume's draw) and LightVolumeSurface (the hidden boundaries' airlight).
+    // LightVolumeStencilClear (the hidden-boundary count's reset), LightVolumeBoundaries (the volume's
+    // draw) and LightVolumeSurface (the hidden boundaries' airlight).
     void renderLightVolumes(const Camera& camera, GLuint targetFramebuffer, int width, int height,
                             gl::PassTimer* timer = nullptr);
     void renderRayMarch(const Camera& camera, GLuint targetFramebuffer, int width, int height, int steps);
