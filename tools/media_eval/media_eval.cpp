@@ -88,8 +88,8 @@ struct Fragments {
     double samplesPassed = 0.0, shaderInvocations = -1.0;
 };
 
-// Where a pass's time goes: the median GPU time of each named part (summed over lights) over `frames` runs of `pass(timer)`,
-// printed on one line (timer queries cannot nest in timePass's, so these are runs of their own).
+// Where a pass's time goes: the median GPU time of each named part (summed over lights) over `frames`
+// runs of `pass(timer)`, on one line (timer queries cannot nest in timePass's: these are runs of their own).
 template <class F>
 void printPassBreakdown(int frames, F&& pass) {
     gl::PassTimer timer;

@@ -1,8 +1,10 @@
 // #version and PATCH_CELLS are prepended.
 // Tessellation levels of one light-volume patch. Patches 0 .. P^2-1 (id = y * P + x) cover
 // the grid, with levels from light_volume_levels.comp: the patch's own level inside, and on each edge
-// the larger of the two patches that share it (a culled neighbour, level 0, draws nothing), so both sides cut the edge at the same grid vertices,
+// the larger of the two patches that share it, so both sides cut the edge at the same grid vertices,
 // which light_volume.tese places with the same arithmetic: the surface stays closed (no T-junctions).
+// Level 0 marks a patch the level pass culled (off screen): it draws nothing, and its neighbours' shared
+// edges keep their own level.
 // Patches P^2 .. P^2+4P-1 are the fan that closes the volume at the light: one per PATCH_CELLS edges of
 // the grid's border, whose edge v = 0 is that stretch of the border (light_volume.tese puts the rest at
 // the apex). The border keeps every grid vertex on both sides. The fan is tessellated too, not drawn

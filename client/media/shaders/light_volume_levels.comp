@@ -56,7 +56,8 @@ void main() {
         vec3 w = lightVolumeTexelPoint(patchId * PATCH_CELLS + local, unoccluded);
         sVertex[q] = vec4(w, unoccluded ? 1.0 : 0.0);
         if (uCull) {
-            vec4 c = uCullClipFromWorld * vec4(lightVolumeGridVertex(patchId * PATCH_CELLS + local, unoccluded), 1.0);
+            bool unused;
+            vec4 c = uCullClipFromWorld * vec4(lightVolumeGridVertex(patchId * PATCH_CELLS + local, unused), 1.0);
             outside &= (c.x < -c.w ? 1u : 0u) | (c.x > c.w ? 2u : 0u) | (c.y < -c.w ? 4u : 0u) | (c.y > c.w ? 8u : 0u);
         }
     }
