@@ -8,7 +8,8 @@
 // Plain CPU code; client/media/shaders/airlight.glsl is a line-by-line transliteration of
 // airlightIntegral() below, so the GPU passes and the tests evaluate the same function.
 //
-// How it is evaluated (closed form, no table). With t_c the ray parameter of the closest approach to
+// How it is evaluated (closed form; shared/airlight_table.h tabulates its one transcendental, G below,
+// for the light-volume passes). With t_c the ray parameter of the closest approach to
 // the light and h that distance, Sun et al. (2005) substitute t - t_c = h tan(gamma); with
 // xi = pi/4 + gamma/2 (so tan(xi) = tan(gamma) + sec(gamma) = (t - t_c + d) / h) the integral becomes
 //   (2/h) Int exp(-beta (t_c + h tan xi)) d xi,
