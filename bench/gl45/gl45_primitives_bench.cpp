@@ -132,7 +132,10 @@ int main(int argc, char** argv) {
     // a run holds, not only with N (H100: compaction at 2^27 0.56 ms in a run holding 512 MiB buffers,
     // 1.75 ms in one holding 1 GiB buffers), so a run holds nothing that no op reads.
     const bool sorts = wants(args, "sort") || wants(args, "sortkv");
-    Buffer a = makeBuffer(maxN), b = makeBuffer(maxN), pristine = sorts ? makeBuffer(maxN) : Buffer();
+    const bool outOfPlace = wants(args, "copy") || wants(args, "compact") || wants(args, "scan");
+    Buffer a = makeBuffer(maxN);
+    Buffer b = outOfPlace ? makeBuffer(maxN) : Buffer();
+    Buffer pristine = sorts ? makeBuffer(maxN) : Buffer();
     Buffer staging = args.directUpload ? Buffer() : makeBuffer(maxN);
     // Inputs reach the GPU through `staging` and a device copy: NVIDIA's driver may move a buffer that
     // takes large CPU uploads to system memory, or shadow it, which the timed kernels then pay for.
