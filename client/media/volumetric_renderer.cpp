@@ -148,8 +148,9 @@ std::unique_ptr<VolumetricRenderer> VolumetricRenderer::create(const Scene& scen
 
     if (!r->ensureLightVolumeMesh(error)) return nullptr;
     if (settings.airlightTable) {
-        // Linear filtering between samples is the table's interpolation (AirlightTable::lookup).
-        const AirlightTable table = buildAirlightTable();
+        // Linear filtering between samples is the table's interpolation (AirlightTable::lookup). Built
+        // once a process (65k closed-form evaluations), whatever the number of renderers.
+        static const AirlightTable table = buildAirlightTable();
         r->airlightTable_ = createTexture2D(GL_R32F, table.angles, table.radii);
         glTextureParameteri(r->airlightTable_.handle(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
         glTextureParameteri(r->airlightTable_.handle(), GL_TEXTURE_MAG_FILTER, GL_LINEAR);
