@@ -37,6 +37,21 @@ void expectHealthyClientConverges(TestServer& server) {
     EXPECT_EQ(table.size(), server.call([&] { return server.state().size(); }));
 }
 
+// The server counts a write's bytes in its completion handler, which may run after the client has
+// already read them: a baseline taken right after waitForLights can miss the snapshot. This waits
+// until the count is non-zero and has stopped moving.
+uint64_t settledLightBytesSent(TestServer& server) {
+    uint64_t last = server.totals().lightBytesSent;
+    const auto deadline = std::chrono::steady_clock::now() + 5s;
+    for (int stable = 0; stable < 3 && std::chrono::steady_clock::now() < deadline;) {
+        std::this_thread::sleep_for(50ms);
+        const uint64_t now = server.totals().lightBytesSent;
+        stable = (now == last && now > 0) ? stable + 1 : 0;
+        last = now;
+    }
+    return last;
+}
+
 TEST(SessionFaults, ConstantTimeEqualIsEqualityForEveryLengthAndPosition) {
     EXPECT_TRUE(constantTimeEqual("", ""));
     EXPECT_TRUE(constantTimeEqual("s3cret", "s3cret"));
@@ -225,7 +240,7 @@ TEST(SessionFaults, StaticSceneCostsOnlyKeepAlivesAfterTheSnapshot) {
     o.port = server.port();
     NetClient client(o, table);
     ASSERT_TRUE(client.waitForLights(10s));
-    const uint64_t afterSnapshot = server.totals().lightBytesSent;
+    const uint64_t afterSnapshot = settledLightBytesSent(server);
     const uint64_t bytesAfterSnapshot = server.totals().bytesSent;
     // The solver re-solves and finds the same lights (to within quantisation): nothing to send.
     for (int i = 0; i < 10; ++i) {
@@ -247,8 +262,8 @@ TEST(SessionFaults, BandwidthBudgetPacesUpdates) {
     o.bandwidthBytesPerSecond = 20000;  // a ~35 KB snapshot, then ~2 KB updates: a few per second at most
     NetClient client(o, table);
     ASSERT_TRUE(client.waitForLights(10s));
+    const uint64_t bytes0 = settledLightBytesSent(server);
     const auto t0 = std::chrono::steady_clock::now();
-    const uint64_t bytes0 = server.totals().lightBytesSent;
     for (int i = 1; i <= 30; ++i) {  // 3 s of lights moving at 10 Hz
         server.setLights(test::gridVpls(2000, 0.05f * static_cast<float>(i)));
         std::this_thread::sleep_for(100ms);
@@ -284,7 +299,8 @@ TEST(SessionFaults, HugeSnapshotIsSplitIntoPartsAndAppliedAtomically) {
         ASSERT_EQ(lights[i].id, want.id);
         for (int a = 0; a < 3; ++a) ASSERT_NEAR(lights[i].position[a], want.position[a], maxError[a]);
     }
-    EXPECT_GT(server.totals().lightBytesSent, size_t{protocol::kMaxFrameBytes});
+    // Counted as each write completes, which may trail the client's read (settledLightBytesSent).
+    EXPECT_TRUE(test::waitFor([&] { return server.totals().lightBytesSent > size_t{protocol::kMaxFrameBytes}; }, 2s));
 
     // A client that cannot take parts is told why, not sent a frame it would reject.
     LightTable oldTable;
