@@ -8,6 +8,8 @@
 //   gl45_primitives_bench                         # N = 2^20 .. the largest that fits (2^28 on an H100)
 //   gl45_primitives_bench --min-log2 24 --max-log2 28 --runs 15 --ops copy,compact,scan,sort
 //   gl45_primitives_bench --workgroups 1056 --items 16 --radix-bits 8 --shared
+//   gl45_primitives_bench --min-log2 24 --max-log2 28 --ops compact,sort --reserve-first --descending --storage none
+//                                                 # how the large buffers come to be (the step past 2^25)
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -39,6 +41,10 @@ struct Args {
     lw::gl45::PrimitivesOptions options;
     bool verify = false;
     bool directUpload = false;
+    // How the large buffers come to be (README: the step past 2^25 moves with them).
+    bool reserveFirst = false;
+    bool descending = false;
+    std::string storage = "dynamic";
 };
 
 // Flags through CLI11, as every other tool of the project: a bad value names the flag, --help lists them.
@@ -68,8 +74,18 @@ Args parse(int argc, char** argv) {
     app.add_flag("--direct-upload", a.directUpload,
                  "upload inputs with glBufferSubData straight into the buffers the primitives read (default: into a "
                  "staging buffer, then a GPU copy, so that the driver keeps the working buffers where it put them)");
+    app.add_flag("--reserve-first", a.reserveFirst,
+                 "allocate every large buffer, the sort's temporaries included, before any upload or kernel runs "
+                 "(default: the sort's temporaries grow at its first call of each size)");
+    app.add_flag("--descending", a.descending, "largest input first");
+    app.add_option("--storage", a.storage,
+                   "storage flags of the buffers the primitives read and write: dynamic (GL_DYNAMIC_STORAGE_BIT) or none "
+                   "(0: no CPU access; needs the staged upload)")
+        ->check(CLI::IsMember({"dynamic", "none"}))
+        ->capture_default_str();
     try {
         app.parse(argc, argv);
+        if (a.storage == "none" && a.directUpload) throw CLI::ValidationError("--storage none", "needs the staged upload, not --direct-upload");
         if (a.maxLog2 != 0 && a.maxLog2 < a.minLog2) throw CLI::ValidationError("--max-log2", "below --min-log2");
     } catch (const CLI::ParseError& e) {
         std::exit(app.exit(e));
@@ -82,8 +98,12 @@ bool wants(const Args& a, const char* op) {
     return list.find(std::string(",") + op + ",") != std::string::npos;
 }
 
-Buffer makeBuffer(size_t elements) {
-    return lw::gl45::createBuffer(elements * 4);
+Buffer makeBuffer(size_t elements, bool cpuWritable = true) {
+    if (cpuWritable) return lw::gl45::createBuffer(elements * 4);
+    GLuint name = 0;
+    glCreateBuffers(1, &name);
+    glNamedBufferStorage(name, GLsizeiptr(std::max<size_t>(elements * 4, 4)), nullptr, 0);
+    return Buffer(name);
 }
 
 void row(const char* op, size_t n, double ms, double bytes, size_t temp) {
@@ -133,9 +153,10 @@ int main(int argc, char** argv) {
     // 1.75 ms in one holding 1 GiB buffers), so a run holds nothing that no op reads.
     const bool sorts = wants(args, "sort") || wants(args, "sortkv");
     const bool outOfPlace = wants(args, "copy") || wants(args, "compact") || wants(args, "scan");
-    Buffer a = makeBuffer(maxN);
-    Buffer b = outOfPlace ? makeBuffer(maxN) : Buffer();
-    Buffer pristine = sorts ? makeBuffer(maxN) : Buffer();
+    const bool dynamic = args.storage == "dynamic";
+    Buffer a = makeBuffer(maxN, dynamic);
+    Buffer b = outOfPlace ? makeBuffer(maxN, dynamic) : Buffer();
+    Buffer pristine = sorts ? makeBuffer(maxN, dynamic) : Buffer();
     Buffer staging = args.directUpload ? Buffer() : makeBuffer(maxN);
     // Inputs reach the GPU through `staging` and a device copy: NVIDIA's driver may move a buffer that
     // takes large CPU uploads to system memory, or shadow it, which the timed kernels then pay for.
@@ -148,12 +169,20 @@ int main(int argc, char** argv) {
         glNamedBufferSubData(staging.handle(), 0, bytes, host.data());
         glCopyNamedBufferSubData(staging.handle(), to.handle(), 0, 0, bytes);
     };
-    Buffer values = wants(args, "sortkv") ? makeBuffer(maxN) : Buffer();
+    Buffer values = wants(args, "sortkv") ? makeBuffer(maxN, dynamic) : Buffer();
     Buffer count = makeBuffer(4);
+    if (args.reserveFirst) {
+        const auto maxN32 = uint32_t(maxN);
+        prims->reserve(lw::gl45::GpuPrimitives::Op::Compact, maxN32);
+        if (sorts)
+            prims->reserve(wants(args, "sortkv") ? lw::gl45::GpuPrimitives::Op::RadixSortWithValues : lw::gl45::GpuPrimitives::Op::RadixSort,
+                           maxN32);
+    }
     std::mt19937 rng(1234);
 
     int failures = 0;
-    for (int k = args.minLog2; k <= maxLog2; ++k) {
+    for (int step = 0; step <= maxLog2 - args.minLog2; ++step) {
+        const int k = args.descending ? maxLog2 - step : args.minLog2 + step;
         const size_t n = size_t(1) << k;
         const auto n32 = uint32_t(n);
         if (wants(args, "copy")) {

@@ -458,6 +458,19 @@ size_t GpuPrimitives::temporaryBytes(Op op, uint32_t n) const {
     return 0;
 }
 
+void GpuPrimitives::reserve(Op op, uint32_t n) {
+    const Plan p = plan(n);
+    size_t partials = (2 * size_t(p.groups) + 2) * kElementBytes;
+    if (op == Op::RadixSort || op == Op::RadixSortWithValues) {
+        ensure(sortKeys_, sortKeysBytes_, size_t(n) * kElementBytes);
+        if (op == Op::RadixSortWithValues) ensure(sortValues_, sortValuesBytes_, size_t(n) * kElementBytes);
+        ensure(counts_, countsBytes_, size_t(kMaxRadix) * p.groups * kElementBytes);
+        const Plan pc = plan(uint32_t((1u << radixBits_) * p.groups));
+        partials = std::max(partials, (2 * size_t(pc.groups) + 2) * kElementBytes);
+    }
+    ensure(partials_, partialsBytes_, partials);
+}
+
 size_t GpuPrimitives::allocatedBytes() const {
     return partialsBytes_ + countsBytes_ + sortKeysBytes_ + sortValuesBytes_;
 }

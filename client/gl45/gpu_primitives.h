@@ -95,6 +95,9 @@ public:
     enum class Op { Scan, Compact, Split, RadixSort, RadixSortWithValues, ReduceByKey };
     // Temporary GPU memory the operation needs for n elements (what it allocates, once, then reuses).
     size_t temporaryBytes(Op op, uint32_t n) const;
+    // Allocates now the temporaries `op` needs for n elements (what its first call would), so that a
+    // frame, or a benchmark's large buffers, see no allocation in between.
+    void reserve(Op op, uint32_t n);
     // Bytes of temporary buffers held now.
     size_t allocatedBytes() const;
 
