@@ -41,9 +41,20 @@ std::vector<uint32_t> lightVolumeLights(const Scene& scene);
 
 // Square [-1, 1]^2 onto the unit disk, border onto the circle (Shirley-Chiu), as light_volume.vert maps.
 glm::dvec2 concentricDisk(glm::dvec2 s);
+// Its inverse: the square point whose disk point is d (|d| <= 1).
+glm::dvec2 concentricSquare(glm::dvec2 d);
+// The rows of grid cells [first, last] of an N x N light-volume grid that the ray from the light in
+// direction `dir` may meet (one row either side of the one it lands in, for the flat triangles' sag),
+// in the frame of `frame`; none (first > last) when it leaves the spot's cone.
+struct GridRows {
+    int first = 0, last = -1;
+};
+GridRows lightVolumeRowsAround(const SpotShadowFrame& frame, const glm::vec3& dir, int n);
 
 // Index buffer of the light volume for an N x N grid plus the apex (vertex N*N), every triangle wound
 // so that its normal points out of the lit volume. 2 (N-1)^2 grid + 4 (N-1) fan triangles.
 std::vector<uint32_t> lightVolumeIndices(int n);
+// The fan part alone (the last 4 (N-1) triangles of lightVolumeIndices): the apex to the grid's border.
+std::vector<uint32_t> lightVolumeFanIndices(int n);
 
 }  // namespace lw

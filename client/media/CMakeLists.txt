@@ -14,6 +14,9 @@ set(LIGHTWIRE_MEDIA_SHADERS
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_volume.tesc
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_volume.tese
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_volume_levels.comp
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_volume_mesh.comp
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_volume_eye.frag
+  ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_volume_surface.vert
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_volume_surface.frag
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/light_volume.frag
   ${CMAKE_CURRENT_SOURCE_DIR}/shaders/fullscreen.vert

@@ -25,8 +25,19 @@ std::string withAirlight(const char* fragmentBody, bool table = false) {
     return std::string("#version 450 core\n") + (table ? "#define AIRLIGHT_TABLE 1\n" : "") + kShader_airlight_glsl + "\n" +
            fragmentBody;
 }
-// Texture units: the scene distance, the light's shadow map, the airlight table.
+// Texture units: the scene distance, the light's shadow map, the airlight table, the eye's count.
 constexpr GLuint kAirlightTableUnit = 2;
+constexpr GLuint kEyeCountUnit = 3;
+const std::string kEyeFragment = std::string("#version 450 core\n") + kShader_light_volume_eye_frag;
+// The boundaries in front of the surface are counted (VolumetricSettings::countInFrontOfSurface).
+bool countsInFront(const VolumetricSettings& s) { return s.countHiddenBoundaries && s.countInFrontOfSurface; }
+// The direction of the eye's counting ray (light_volume_eye.frag): from the light through the eye, or
+// the light's axis when the eye sits at the light.
+glm::vec3 eyeRayDirection(const glm::vec3& eye, const glm::vec3& light, const glm::vec3& axis) {
+    const glm::vec3 away = eye - light;
+    const float length = glm::length(away);
+    return length > 1e-6f ? away / length : axis;
+}
 // The stages that place light-volume grid vertices share light_volume_grid.glsl (and the patch width).
 std::string withGrid(const char* body, int patchCells) {
     return fmt::format("#version 450 core\n#define PATCH_CELLS {}\n{}\n{}", patchCells, kShader_light_volume_grid_glsl, body);
@@ -114,9 +125,23 @@ std::unique_ptr<VolumetricRenderer> VolumetricRenderer::create(const Scene& scen
     r->rayMarchProgram_ = gl::compileProgram(kShader_fullscreen_vert, withAirlight(kShader_ray_march_frag),
                                              "fullscreen.vert+ray_march.frag", error);
     if (!r->rayMarchProgram_) return nullptr;
-    r->surfaceProgram_ = gl::compileProgram(kShader_fullscreen_vert, withAirlight(kShader_light_volume_surface_frag, settings.airlightTable),
-                                            "fullscreen.vert+light_volume_surface.frag", error);
+    r->surfaceProgram_ = gl::compileProgram(kShader_light_volume_surface_vert, withAirlight(kShader_light_volume_surface_frag, settings.airlightTable),
+                                            "light_volume_surface.vert+.frag", error);
     if (!r->surfaceProgram_) return nullptr;
+    if (countsInFront(settings)) {
+        r->eyeProgram_ = gl::compileProgram(withGrid(kShader_light_volume_vert, settings.tessellationPatchCells), kEyeFragment,
+                                            "light_volume.vert+light_volume_eye.frag", error);
+        if (!r->eyeProgram_) return nullptr;
+        r->eyeCount_ = createTexture2D(GL_R32F, 1, 1);
+        GLuint fb = 0;
+        glCreateFramebuffers(1, &fb);
+        r->eyeFramebuffer_ = gl::Framebuffer(fb);
+        glNamedFramebufferTexture(fb, GL_COLOR_ATTACHMENT0, r->eyeCount_.handle(), 0);
+        if (glCheckNamedFramebufferStatus(fb, GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+            error = "the light volume's eye-count target (1x1 R32F) is incomplete";
+            return nullptr;
+        }
+    }
 
     // Opaque geometry, positions only: both distance passes need nothing else.
     std::vector<glm::vec3> positions;
@@ -177,7 +202,8 @@ std::unique_ptr<VolumetricRenderer> VolumetricRenderer::create(const Scene& scen
 
 size_t VolumetricRenderer::gpuBytes() const {
     const size_t n = size_t(settings_.shadowMapSize);
-    return sceneBytes_ + airlightTableBytes_ + size_t(indexCount_) * 4 + size_t(patches_) * size_t(patches_) * 4 + volumes_.size() * n * n * 8 +
+    return sceneBytes_ + airlightTableBytes_ + size_t(indexCount_) * 4 + size_t(patches_) * size_t(patches_) * 4 + meshBytes_ +
+           volumes_.size() * n * n * 8 +
            size_t(sceneWidth_) * sceneHeight_ * 8;
 }
 
@@ -196,8 +222,16 @@ bool VolumetricRenderer::ensureLightVolumeMesh(std::string& error) {
                                                       withAirlight(kShader_light_volume_frag, settings_.airlightTable),
                                                       "light_volume_patch.vert+.tesc+.tese+light_volume.frag", error);
         if (!tessProgram_) return false;
+        if (countsInFront(settings_)) {
+            eyeTessProgram_ = gl::compileTessellationProgram(kShader_light_volume_patch_vert, withGrid(kShader_light_volume_tesc, cells),
+                                                             withGrid(kShader_light_volume_tese, cells), kEyeFragment,
+                                                             "light_volume_patch.vert+.tesc+.tese+light_volume_eye.frag", error);
+            if (!eyeTessProgram_) return false;
+        }
         levelsProgram_ = gl::compileComputeProgram(withGrid(kShader_light_volume_levels_comp, cells), "light_volume_levels.comp", error);
         if (!levelsProgram_) return false;
+        meshProgram_ = gl::compileComputeProgram(withGrid(kShader_light_volume_mesh_comp, cells), "light_volume_mesh.comp", error);
+        if (!meshProgram_) return false;
         // Mesa's llvmpipe (CI) mixes up the patches of one large tessellated draw (64 patches at full
         // level already lose some and repeat others: LightVolumeSurfaceIsClosed caught it); 16 a draw
         // keeps it right there. Other drivers get the patches in one draw.
@@ -207,6 +241,10 @@ bool VolumetricRenderer::ensureLightVolumeMesh(std::string& error) {
     GLuint name = 0;
     gridIndices_ = gl::Buffer();
     levels_ = gl::Buffer();
+    meshIndices_ = gl::Buffer();
+    meshCommands_ = gl::Buffer();
+    meshEyeCommands_ = gl::Buffer();
+    meshBytes_ = 0;
     indexCount_ = 0;
     patches_ = 0;
     if (dynamic) {
@@ -214,6 +252,37 @@ bool VolumetricRenderer::ensureLightVolumeMesh(std::string& error) {
         glCreateBuffers(1, &name);
         glNamedBufferStorage(name, GLsizeiptr(size_t(patches_) * size_t(patches_) * 4), nullptr, 0);
         levels_ = gl::Buffer(name);
+        if (settings_.tessellateInCompute) {
+            // A slot of 2 cells^2 triangles per patch (light_volume_mesh.comp's capacity), then the fan,
+            // which never changes; its command (the last) is written here, the patches' by the pass.
+            const size_t patchIndices = size_t(patches_) * size_t(patches_) * 2 * size_t(cells) * size_t(cells) * 3;
+            const std::vector<uint32_t> fan = lightVolumeFanIndices(n);
+            glCreateBuffers(1, &name);
+            meshIndices_ = gl::Buffer(name);
+            glNamedBufferStorage(name, GLsizeiptr((patchIndices + fan.size()) * 4), nullptr, GL_DYNAMIC_STORAGE_BIT);
+            glNamedBufferSubData(name, GLintptr(patchIndices * 4), GLsizeiptr(fan.size() * 4), fan.data());
+            const size_t commandCount = size_t(patches_) * size_t(patches_) + 1;
+            std::vector<uint32_t> commands(commandCount * 5, 0u);
+            uint32_t* fanCommand = &commands[(commandCount - 1) * 5];
+            fanCommand[0] = uint32_t(fan.size());  // count
+            fanCommand[1] = 1;                     // instances
+            fanCommand[2] = uint32_t(patchIndices);  // first index
+            glCreateBuffers(1, &name);
+            meshCommands_ = gl::Buffer(name);
+            glNamedBufferStorage(name, GLsizeiptr(commands.size() * 4), commands.data(), 0);
+            // The eye's count draws no fan (light_volume_grid.glsl, eyeRayMayCross).
+            fanCommand[0] = 0;
+            glCreateBuffers(1, &name);
+            meshEyeCommands_ = gl::Buffer(name);
+            glNamedBufferStorage(name, GLsizeiptr(commands.size() * 4), commands.data(), 0);
+            if (!meshVao_) {
+                GLuint vao = 0;
+                glCreateVertexArrays(1, &vao);
+                meshVao_ = gl::VertexArray(vao);
+            }
+            glVertexArrayElementBuffer(meshVao_.handle(), meshIndices_.handle());
+            meshBytes_ = (patchIndices + fan.size()) * 4 + 2 * commands.size() * 4;
+        }
     } else {
         const std::vector<uint32_t> indices = lightVolumeIndices(n);
         glCreateBuffers(1, &name);
@@ -437,15 +506,17 @@ void VolumetricRenderer::drawLightVolumes(const glm::mat4& clip, const glm::vec3
         glProgramUniform1f(p, loc(p, "uTanOuter"), frame.tanOuter);
         glProgramUniform1f(p, loc(p, "uFarDistance"), frame.farDistanceMeters);
     };
-    const GLuint drawProgram = dynamic ? tessProgram_.handle() : lightVolumeProgram_.handle();
+    const bool tessellated = dynamic && !settings_.tessellateInCompute;  // by the tessellation stages
+    const GLuint drawProgram = tessellated ? tessProgram_.handle() : lightVolumeProgram_.handle();
     glProgramUniformMatrix4fv(drawProgram, loc(drawProgram, "uClipFromWorld"), 1, GL_FALSE, glm::value_ptr(clip));
     glProgramUniform3fv(drawProgram, loc(drawProgram, "uEye"), 1, glm::value_ptr(eye));
     glProgramUniform1i(drawProgram, loc(drawProgram, "uSceneDistance"), 0);
     glProgramUniform1i(drawProgram, loc(drawProgram, "uAirlightTable"), GLint(kAirlightTableUnit));
-    if (dynamic) glProgramUniform1i(drawProgram, loc(drawProgram, "uPatches"), patches_);
+    if (tessellated) glProgramUniform1i(drawProgram, loc(drawProgram, "uPatches"), patches_);
     for (const Volume& v : volumes_) {
         if (only != nullptr && &v != only) continue;
         const SpotShadowFrame frame = spotShadowFrame(v.light);
+        const glm::vec3 eyeDirection = eyeRayDirection(eye, v.light.position, frame.axis);
         setGrid(drawProgram, v, frame);
         glBindTextureUnit(1, v.distance.handle());
         if (dynamic) {
@@ -456,13 +527,91 @@ void VolumetricRenderer::drawLightVolumes(const glm::mat4& clip, const glm::vec3
             const GLuint lp = levelsProgram_.handle();
             glProgramUniform1i(lp, loc(lp, "uCull"), capture == nullptr && settings_.cullOffScreenPatches ? 1 : 0);
             glProgramUniformMatrix4fv(lp, loc(lp, "uCullClipFromWorld"), 1, GL_FALSE, glm::value_ptr(clip));
+            // The eye's count needs the patches around its ray, seen or not.
+            glProgramUniform1i(lp, loc(lp, "uKeepEyeRay"), capture == nullptr && countsInFront(settings_) ? 1 : 0);
+            glProgramUniform3fv(lp, loc(lp, "uEyeDirection"), 1, glm::value_ptr(eyeDirection));
             computeTessellationLevels(v);
             glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+            if (!tessellated) {
+                begin("LightVolumeMesh");
+                const GLuint mp = meshProgram_.handle();
+                setGrid(mp, v, frame);  // eyeRayMayCross places grid directions
+                glProgramUniform1i(mp, loc(mp, "uPatches"), patches_);
+                glProgramUniform3fv(mp, loc(mp, "uEyeDirection"), 1, glm::value_ptr(eyeDirection));
+                glUseProgram(mp);
+                glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, levels_.handle());
+                glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, meshIndices_.handle());
+                glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, meshCommands_.handle());
+                glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 3, meshEyeCommands_.handle());
+                glDispatchCompute(GLuint(patches_), GLuint(patches_), 1);
+                glMemoryBarrier(GL_COMMAND_BARRIER_BIT | GL_ELEMENT_ARRAY_BARRIER_BIT);
+            }
         }
-        // Boundaries behind the visible surface are counted in the stencil, not shaded: depth test
-        // against the scene (no writes), back faces +1 and front faces -1 where it fails
-        // (light_volume_surface.frag adds their airlight after).
+        // The volume's triangles with `program` (bound here), of whichever mesh this renderer draws; for
+        // the eye's count (`eyeOnly`) only those around the eye's ray (light_volume_grid.glsl,
+        // eyeRayMayCross; the fixed grid's rows around it, lightVolumeRowsAround).
+        auto drawVolume = [&](GLuint program, Capture* into, bool eyeOnly) {
+            glUseProgram(program);
+            if (dynamic && !tessellated) {
+                // every patch's slot, then the fan (light_volume_mesh.comp)
+                glBindVertexArray(meshVao_.handle());
+                glBindBuffer(GL_DRAW_INDIRECT_BUFFER, eyeOnly ? meshEyeCommands_.handle() : meshCommands_.handle());
+                const GLsizei draws = GLsizei(patches_ * patches_ + 1);
+                recordDraw(into, [&] { glMultiDrawElementsIndirect(GL_TRIANGLES, GL_UNSIGNED_INT, nullptr, draws, 0); });
+                glBindBuffer(GL_DRAW_INDIRECT_BUFFER, 0);
+            } else if (dynamic) {
+                // the grid's patches, then the fan's (light_volume.tesc)
+                glBindVertexArray(gridVao_.handle());
+                glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, levels_.handle());
+                glPatchParameteri(GL_PATCH_VERTICES, 1);
+                const int total = patches_ * patches_ + 4 * patches_;
+                const int chunk = patchesPerDraw_ > 0 ? patchesPerDraw_ : total;
+                recordDraw(into, [&] {
+                    for (int first = 0; first < total; first += chunk) glDrawArrays(GL_PATCHES, first, std::min(chunk, total - first));
+                });
+            } else if (eyeOnly) {
+                // lightVolumeIndices: row j of cells is indices [6 (N-1) j, 6 (N-1) (j+1))
+                const GridRows rows = lightVolumeRowsAround(frame, eyeDirection, gridSize_);
+                const size_t perRow = size_t(6) * size_t(gridSize_ - 1);
+                glBindVertexArray(gridVao_.handle());
+                if (rows.first <= rows.last)
+                    glDrawElements(GL_TRIANGLES, GLsizei(perRow * size_t(rows.last - rows.first + 1)), GL_UNSIGNED_INT,
+                                   reinterpret_cast<const void*>(perRow * size_t(rows.first) * 4));
+            } else {
+                glBindVertexArray(gridVao_.handle());
+                recordDraw(into, [&] { glDrawElements(GL_TRIANGLES, indexCount_, GL_UNSIGNED_INT, nullptr); });
+            }
+        };
+        // The boundaries on one side of the visible surface are counted in the stencil, not shaded
+        // (light_volume_surface.frag adds one airlight for them after): with countInFrontOfSurface those
+        // in front (depth test passed: front faces +1, back faces -1; they are shaded too), with the
+        // eye's own count beside them; otherwise those behind (depth test failed: back faces +1, front
+        // faces -1), the z-fail way.
         const GLuint counted = capture == nullptr && settings_.countHiddenBoundaries ? volumeFramebuffer(targetFramebuffer) : 0;
+        const bool inFront = counted != 0 && countsInFront(settings_);
+        // No near/far clipping: a boundary between the eye and the near plane (eye just inside or outside
+        // the lit volume) must still produce its fragment; clamping only changes window depth, which
+        // then sits in front of the scene, where the boundary is.
+        glEnable(GL_DEPTH_CLAMP);
+        if (inFront) {
+            // One pixel whose ray runs from the eye straight away from the light (light_volume_eye.frag).
+            begin("LightVolumeEye");
+            const glm::vec3 d = eyeDirection;
+            const glm::vec3 up = std::abs(d.y) < 0.9f ? glm::vec3(0, 1, 0) : glm::vec3(1, 0, 0);
+            const glm::mat4 eyeClip = glm::perspective(1e-3f, 1.0f, 1e-3f, 1.0f) * glm::lookAt(eye, eye + d, up);
+            const GLuint ep = tessellated ? eyeTessProgram_.handle() : eyeProgram_.handle();
+            setGrid(ep, v, frame);
+            glProgramUniformMatrix4fv(ep, loc(ep, "uClipFromWorld"), 1, GL_FALSE, glm::value_ptr(eyeClip));
+            glProgramUniform3fv(ep, loc(ep, "uEyeDirection"), 1, glm::value_ptr(eyeDirection));
+            if (tessellated) {
+                glProgramUniform1i(ep, loc(ep, "uPatches"), patches_);
+                glProgramUniform1i(ep, loc(ep, "uEyeRayOnly"), 1);
+            }
+            beginAdditivePass(eyeFramebuffer_.handle(), 1, 1);
+            const float zero[4] = {0, 0, 0, 0};
+            glClearNamedFramebufferfv(eyeFramebuffer_.handle(), GL_COLOR, 0, zero);
+            drawVolume(ep, nullptr, true);
+        }
         beginAdditivePass(counted != 0 ? counted : targetFramebuffer, width, height);
         if (counted != 0) {
             begin("LightVolumeStencilClear");
@@ -473,37 +622,24 @@ void VolumetricRenderer::drawLightVolumes(const glm::mat4& clip, const glm::vec3
             glDepthMask(GL_FALSE);
             glEnable(GL_STENCIL_TEST);
             glStencilFunc(GL_ALWAYS, 0, 0xff);
-            glStencilOpSeparate(GL_FRONT, GL_KEEP, GL_DECR_WRAP, GL_KEEP);
-            glStencilOpSeparate(GL_BACK, GL_KEEP, GL_INCR_WRAP, GL_KEEP);
+            if (inFront) {
+                glStencilOpSeparate(GL_FRONT, GL_KEEP, GL_KEEP, GL_INCR_WRAP);
+                glStencilOpSeparate(GL_BACK, GL_KEEP, GL_KEEP, GL_DECR_WRAP);
+            } else {
+                glStencilOpSeparate(GL_FRONT, GL_KEEP, GL_DECR_WRAP, GL_KEEP);
+                glStencilOpSeparate(GL_BACK, GL_KEEP, GL_INCR_WRAP, GL_KEEP);
+            }
         }
-        // No near/far clipping: a boundary between the eye and the near plane (eye just inside or outside
-        // the lit volume) must still produce its fragment; clamping only changes window depth, which
-        // then sits in front of the scene, where the boundary is.
         begin("LightVolumeBoundaries");
-        glEnable(GL_DEPTH_CLAMP);
         glBindTextureUnit(0, sceneDistance_.handle());
         if (airlightTable_) glBindTextureUnit(kAirlightTableUnit, airlightTable_.handle());
-        glBindVertexArray(gridVao_.handle());
-        if (dynamic) {
-            // the grid's patches, then the fan's (light_volume.tesc)
-            glUseProgram(tessProgram_.handle());
-            glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, levels_.handle());
-            glPatchParameteri(GL_PATCH_VERTICES, 1);
-            const int total = patches_ * patches_ + 4 * patches_;
-            const int chunk = patchesPerDraw_ > 0 ? patchesPerDraw_ : total;
-            recordDraw(capture, [&] {
-                for (int first = 0; first < total; first += chunk) glDrawArrays(GL_PATCHES, first, std::min(chunk, total - first));
-            });
-        } else {
-            glUseProgram(lightVolumeProgram_.handle());
-            recordDraw(capture, [&] { glDrawElements(GL_TRIANGLES, indexCount_, GL_UNSIGNED_INT, nullptr); });
-        }
+        drawVolume(drawProgram, capture, false);
         if (counted != 0) {
-            // One airlight to the surface where the count says it is lit.
+            // One airlight to the surface where the count says it is lit: the count 1 behind the surface;
+            // in front, the surface's inside minus the eye's, 1 with the eye outside and 0 with it inside.
             begin("LightVolumeSurface");
             glDisable(GL_DEPTH_TEST);
             glDepthMask(GL_TRUE);
-            glStencilFunc(GL_EQUAL, 1, 0xff);
             glStencilOp(GL_KEEP, GL_KEEP, GL_KEEP);
             const GLuint p = surfaceProgram_.handle();
             setLightUniforms(p, v);
@@ -514,7 +650,19 @@ void VolumetricRenderer::drawLightVolumes(const glm::mat4& clip, const glm::vec3
             glProgramUniform1i(p, loc(p, "uAirlightTable"), GLint(kAirlightTableUnit));
             glUseProgram(p);
             glBindVertexArray(emptyVao_.handle());
-            glDrawArrays(GL_TRIANGLES, 0, 3);
+            glProgramUniform1i(p, loc(p, "uEyeCounted"), inFront ? 1 : 0);
+            if (inFront) {
+                glProgramUniform1i(p, loc(p, "uEyeCount"), GLint(kEyeCountUnit));
+                glBindTextureUnit(kEyeCountUnit, eyeCount_.handle());
+                for (const int eyeInside : {0, 1}) {
+                    glStencilFunc(GL_EQUAL, 1 - eyeInside, 0xff);
+                    glProgramUniform1i(p, loc(p, "uEyeInside"), eyeInside);
+                    glDrawArrays(GL_TRIANGLES, 0, 3);
+                }
+            } else {
+                glStencilFunc(GL_EQUAL, 1, 0xff);
+                glDrawArrays(GL_TRIANGLES, 0, 3);
+            }
             glDisable(GL_STENCIL_TEST);
         }
     }

@@ -8,8 +8,9 @@
 //   LightVolume    per light: Paper II's polygonal volume of lit space (shadow-map grid + fan to the
 //                  apex), no culling, additive blending of signed closed-form airlight; the grid
 //                  dynamically tessellated (coarse where the shadow map's surface is flat), and the
-//                  boundaries behind the visible surface counted in a stencil buffer instead of shaded,
-//                  one airlight per lit surface pixel standing in for them
+//                  boundaries behind the visible surface not shaded: one airlight per lit surface pixel
+//                  stands in for them, lit as the stencil count of the boundaries in front of it and
+//                  the eye's own count (one pixel) say
 //   RayMarch       (baseline, instead of LightVolume) per light: N shadow-map samples per view ray,
 //                  each weighted by the medium's Henyey-Greenstein phase
 //
@@ -63,11 +64,26 @@ struct VolumetricSettings {
     // view pyramid are culled by the level pass (light_volume_levels.comp), so the parts of a volume
     // off screen cost no triangles. The image does not change (CullingOffScreenPatchesLeavesTheSameImage).
     bool cullOffScreenPatches = true;
+    // With dynamic tessellation: each patch's triangles come from a compute pass that writes them, as
+    // indices of fixed-grid vertices, into the patch's slot of an index buffer (light_volume_mesh.comp),
+    // and one multi-draw with the fixed grid's vertex shader draws them, instead of the tessellation
+    // stages. The same vertices and levels; the transitions between levels are fans instead of the
+    // tessellator's rings. The index buffer is the fixed grid's size (2 (N-1)^2 triangles: 25 MB at
+    // 1024^2), its commands 20 bytes a patch.
+    bool tessellateInCompute = false;
     // Boundaries of the light volume behind the visible surface are counted in a stencil buffer instead
     // of shaded, and one airlight per lit surface pixel stands in for them
     // (client/media/shaders/light_volume_surface.frag). Needs a target whose colour attachment 0 is a
     // texture or renderbuffer (not the default framebuffer); otherwise every boundary is shaded.
     bool countHiddenBoundaries = true;
+    // With the count: count the boundaries in front of the visible surface (stencil on depth pass) plus
+    // whether the eye is in the lit volume (one pixel's count on a ray from the eye,
+    // client/media/shaders/light_volume_eye.frag), instead of those behind it (stencil on depth fail,
+    // the way z-fail shadow volumes count). The same sum by the volume's closure; but the boundaries
+    // behind the surface then fail the depth test with nothing to write, so the rasteriser's coarse
+    // depth test drops them tile by tile instead of testing and counting them pixel by pixel. Costs a
+    // second draw of the volume into one pixel.
+    bool countInFrontOfSurface = true;
     // The light volume's airlight reads its transcendental, the tail exp(z) E1(z), from a 128 x 512
     // table (shared/airlight_table.h, 256 KiB) instead of evaluating the closed form's series or
     // continued fraction per fragment: within 1.2e-5 of the tail, so a boundary's term is off by at most
@@ -117,6 +133,7 @@ public:
     void renderSceneDistance(const Camera& camera, int width, int height);
     void renderShadowMaps(const std::vector<Light>& lights);
     // `timer` (optional): per volume, LightVolumeLevels (dynamic tessellation's level pass),
+    // LightVolumeMesh (with tessellateInCompute, the pass that writes the patches' triangles),
     // LightVolumeStencilClear (the hidden-boundary count's reset), LightVolumeBoundaries (the volume's
     // draw) and LightVolumeSurface (the hidden boundaries' airlight).
     void renderLightVolumes(const Camera& camera, GLuint targetFramebuffer, int width, int height,
@@ -189,6 +206,11 @@ private:
     std::vector<Volume> volumes_;
 
     gl::Program distanceProgram_, lightVolumeProgram_, rayMarchProgram_, surfaceProgram_;
+    // countInFrontOfSurface: the eye's count (light_volume_eye.frag) with the fixed grid's vertex shader
+    // and with the tessellation stages, into a 1 x 1 R32F target.
+    gl::Program eyeProgram_, eyeTessProgram_;
+    gl::Texture eyeCount_;
+    gl::Framebuffer eyeFramebuffer_;
     gl::VertexArray sceneVao_, gridVao_, emptyVao_;
     gl::Buffer sceneVertices_, sceneIndices_, gridIndices_;
     GLsizei sceneIndexCount_ = 0;
@@ -199,6 +221,12 @@ private:
     // Dynamic tessellation: patch program, level pass, one level per patch (reused for every light).
     gl::Program tessProgram_, levelsProgram_;
     gl::Buffer levels_;
+    // tessellateInCompute: the mesh pass, its index buffer (a slot per patch, then the apex fan) and
+    // one indirect command per patch plus the fan's, drawn with lightVolumeProgram_ through meshVao_.
+    gl::Program meshProgram_;
+    gl::Buffer meshIndices_, meshCommands_, meshEyeCommands_;  // the last: countInFrontOfSurface's eye pass
+    gl::VertexArray meshVao_;
+    size_t meshBytes_ = 0;
     int patches_ = 0;        // along each side
     int patchesPerDraw_ = 0; // 0: all patches in one draw (a driver workaround otherwise, see there)
     size_t sceneBytes_ = 0;

@@ -1,6 +1,7 @@
 # Participating media (issue 7): CPU tests of shared/medium.* (airlight closed form against brute-force
-# quadrature, sidecar parsing) and GPU tests of client/media on a headless GL 4.5 core context.
-add_executable(media_test medium_test.cpp)
+# quadrature, sidecar parsing) and shared/light_volume.* (the grid's concentric map), and GPU tests of
+# client/media on a headless GL 4.5 core context.
+add_executable(media_test medium_test.cpp light_volume_test.cpp)
 target_link_libraries(media_test PRIVATE lightwire_shared GTest::gtest_main lightwire_warnings)
 gtest_discover_tests(media_test)
 

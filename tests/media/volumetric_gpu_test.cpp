@@ -324,20 +324,36 @@ TEST_F(VolumetricGpu, CountingHiddenBoundariesLeavesTheSameImage) {
     // The stencil count of the boundaries behind the surface plus one airlight per lit surface pixel
     // against shading every boundary: the same sum, up to boundaries the depth test puts on the other
     // side of a surface they touch (a view from the fog hall's camera and one from inside the beam).
+    // Counted in front of the surface (with the eye's own count: outside the lit volume from the hall's
+    // camera, inside it in the beam), for each mesh (its eye pass draws only what the eye's ray may
+    // cross), or behind it.
     const Scene& fog = fogScene();
+    struct Mesh {
+        const char* name;
+        bool dynamic, inCompute, behindToo;
+    };
     for (const Camera& camera : {fog.camera, fogCameraInBeam()}) {
-        Image images[2];
-        for (const bool count : {true, false}) {
-            VolumetricSettings settings;
-            settings.shadowMapSize = 256;
-            settings.countHiddenBoundaries = count;
-            images[count ? 0 : 1] = renderLightVolume(fog, camera, settings, count ? "fog_counted" : "fog_shaded");
+        for (const Mesh& mesh : {Mesh{"stages", true, false, true}, Mesh{"compute", true, true, false}, Mesh{"fixed grid", false, false, false}}) {
+            VolumetricSettings shadeAll;
+            shadeAll.shadowMapSize = 256;
+            shadeAll.dynamicTessellation = mesh.dynamic;
+            shadeAll.tessellateInCompute = mesh.inCompute;
+            shadeAll.countHiddenBoundaries = false;
+            const Image shaded = renderLightVolume(fog, camera, shadeAll, "fog_shaded");
+            ASSERT_GT(total(shaded), 0.0);
+            for (const bool inFront : {true, false}) {
+                if (!inFront && !mesh.behindToo) continue;
+                VolumetricSettings settings = shadeAll;
+                settings.countHiddenBoundaries = true;
+                settings.countInFrontOfSurface = inFront;
+                const Image counted = renderLightVolume(fog, camera, settings, inFront ? "fog_counted_in_front" : "fog_counted_behind");
+                const double d = relativeL1(counted, shaded);
+                std::printf("%s: boundaries counted %s the surface vs all shaded: rel L1 %.5f\n", mesh.name,
+                            inFront ? "in front of" : "behind", d);
+                EXPECT_LT(d, 2e-3) << mesh.name << (inFront ? ", in front" : ", behind");
+                EXPECT_TRUE(allFinite(counted));
+            }
         }
-        ASSERT_GT(total(images[1]), 0.0);
-        const double d = relativeL1(images[0], images[1]);
-        std::printf("hidden boundaries counted vs shaded: rel L1 %.5f\n", d);
-        EXPECT_LT(d, 2e-3);
-        EXPECT_TRUE(allFinite(images[0]));
     }
 }
 
@@ -379,60 +395,120 @@ TEST_F(VolumetricGpu, AirlightTableLeavesTheSameImage) {
 TEST_F(VolumetricGpu, CullingOffScreenPatchesLeavesTheSameImage) {
     // From inside the fog hall's beam, the part of the light volume towards the light is behind the
     // camera: its patches are culled, fewer triangles are drawn, and every pixel stays as it was.
+    // And with a narrow view of the lit floor beside the spot where the ray from the eye straight away
+    // from the light leaves the beam: the patches there are off screen, but the eye's count
+    // (countInFrontOfSurface) runs through them, so they must stay.
     const Scene& fog = fogScene();
-    const Camera camera = fogCameraInBeam();
-    Image images[2];
-    uint64_t triangles[2] = {};
-    for (const bool cull : {true, false}) {
-        VolumetricSettings settings;
-        settings.shadowMapSize = 256;
-        settings.cullOffScreenPatches = cull;
-        std::string error;
-        auto r = VolumetricRenderer::create(fog, settings, error);
-        ASSERT_NE(r, nullptr) << error;
-        images[cull ? 0 : 1] = render(*r, fog, camera, VolumetricMethod::LightVolume, 0, cull ? "fog_inside_culled" : "fog_inside_unculled");
-        gl::RenderTarget target = gl::RenderTarget::create(kWidth, kHeight, true, error);
-        ASSERT_TRUE(target) << error;
-        GLuint query = 0;
-        glGenQueries(1, &query);
-        glBeginQuery(GL_PRIMITIVES_GENERATED, query);
-        r->renderLightVolumes(camera, target.framebuffer(), kWidth, kHeight);
-        glEndQuery(GL_PRIMITIVES_GENERATED);
-        GLuint64 n = 0;
-        glGetQueryObjectui64v(query, GL_QUERY_RESULT, &n);
-        glDeleteQueries(1, &query);
-        triangles[cull ? 0 : 1] = n;
+    Camera beside = fogCameraInBeam();
+    for (const SceneLight& l : fog.lights) {
+        if (!l.castsVolumetricShadows) continue;
+        const glm::vec3 d = glm::normalize(beside.position - l.light.position);
+        const glm::vec3 floorSpot = beside.position + d * (-beside.position.y / d.y);
+        beside.target = floorSpot + -3.0f * glm::normalize(glm::vec3(-d.z, 0.0f, d.x));
     }
-    std::printf("from inside the beam: %llu triangles culled, %llu not\n", static_cast<unsigned long long>(triangles[0]),
-                static_cast<unsigned long long>(triangles[1]));
-    EXPECT_LT(triangles[0], triangles[1] * 9 / 10);
-    ASSERT_GT(total(images[1]), 0.0);
-    ASSERT_EQ(images[0].pixels.size(), images[1].pixels.size());
-    size_t differing = 0;
-    for (size_t i = 0; i < images[0].pixels.size(); ++i) differing += images[0].pixels[i] != images[1].pixels[i];
-    EXPECT_EQ(differing, 0u);
+    beside.yfovRadians = 0.15f;
+    for (const Camera& camera : {fogCameraInBeam(), beside}) {
+        Image images[2];
+        uint64_t triangles[2] = {};
+        for (const bool cull : {true, false}) {
+            VolumetricSettings settings;
+            settings.shadowMapSize = 256;
+            settings.cullOffScreenPatches = cull;
+            std::string error;
+            auto r = VolumetricRenderer::create(fog, settings, error);
+            ASSERT_NE(r, nullptr) << error;
+            images[cull ? 0 : 1] = render(*r, fog, camera, VolumetricMethod::LightVolume, 0, cull ? "fog_inside_culled" : "fog_inside_unculled");
+            gl::RenderTarget target = gl::RenderTarget::create(kWidth, kHeight, true, error);
+            ASSERT_TRUE(target) << error;
+            GLuint query = 0;
+            glGenQueries(1, &query);
+            glBeginQuery(GL_PRIMITIVES_GENERATED, query);
+            r->renderLightVolumes(camera, target.framebuffer(), kWidth, kHeight);
+            glEndQuery(GL_PRIMITIVES_GENERATED);
+            GLuint64 n = 0;
+            glGetQueryObjectui64v(query, GL_QUERY_RESULT, &n);
+            glDeleteQueries(1, &query);
+            triangles[cull ? 0 : 1] = n;
+        }
+        std::printf("from inside the beam: %llu triangles culled, %llu not\n", static_cast<unsigned long long>(triangles[0]),
+                    static_cast<unsigned long long>(triangles[1]));
+        EXPECT_LT(triangles[0], triangles[1] * 9 / 10);
+        ASSERT_GT(total(images[1]), 0.0);
+        ASSERT_EQ(images[0].pixels.size(), images[1].pixels.size());
+        size_t differing = 0;
+        for (size_t i = 0; i < images[0].pixels.size(); ++i) differing += images[0].pixels[i] != images[1].pixels[i];
+        EXPECT_EQ(differing, 0u);
+    }
 }
 
 TEST_F(VolumetricGpu, LightVolumeSurfaceIsClosed) {
     // Both meshes of the fog hall's light volume, its pillars and window included: the fixed grid, and
     // the dynamic tessellation at the default tolerance and at 0 (every patch at full level, only the
-    // unoccluded ones coarser).
+    // unoccluded ones coarser), each by the tessellation stages and by the compute pass.
     const Scene& fog = fogScene();
-    for (const float tolerance : {-1.0f, media::VolumetricSettings{}.tessellationTolerance, 0.0f}) {
-        VolumetricSettings settings;
-        settings.shadowMapSize = 256;
-        settings.dynamicTessellation = tolerance >= 0.0f;
-        settings.tessellationTolerance = std::max(tolerance, 0.0f);
-        std::string error;
-        auto r = VolumetricRenderer::create(fog, settings, error);
-        ASSERT_NE(r, nullptr) << error;
-        render(*r, fog, fog.camera, VolumetricMethod::LightVolume, 0, "closure");
-        const std::vector<glm::vec3> triangles = r->captureLightVolume(0);
-        ASSERT_FALSE(triangles.empty());
-        std::printf("light volume, %s: %zu triangles (fixed grid %zu)\n",
-                    settings.dynamicTessellation ? fmt::format("tessellated, tolerance {}", tolerance).c_str() : "fixed grid",
-                    triangles.size() / 3, r->lightVolumeTriangles());
-        EXPECT_EQ(unmatchedEdges(triangles), 0u) << "tolerance " << tolerance;
+    for (const bool inCompute : {false, true}) {
+        for (const float tolerance : {-1.0f, media::VolumetricSettings{}.tessellationTolerance, 0.0f}) {
+            if (inCompute && tolerance < 0.0f) continue;  // the fixed grid has no tessellation to move
+            VolumetricSettings settings;
+            settings.shadowMapSize = 256;
+            settings.dynamicTessellation = tolerance >= 0.0f;
+            settings.tessellateInCompute = inCompute;
+            settings.tessellationTolerance = std::max(tolerance, 0.0f);
+            std::string error;
+            auto r = VolumetricRenderer::create(fog, settings, error);
+            ASSERT_NE(r, nullptr) << error;
+            render(*r, fog, fog.camera, VolumetricMethod::LightVolume, 0, "closure");
+            const std::vector<glm::vec3> triangles = r->captureLightVolume(0);
+            ASSERT_FALSE(triangles.empty());
+            const std::string mesh = !settings.dynamicTessellation ? std::string("fixed grid")
+                                                                    : fmt::format("tessellated {}, tolerance {}", inCompute ? "in compute" : "by the stages", tolerance);
+            std::printf("light volume, %s: %zu triangles (fixed grid %zu)\n", mesh.c_str(), triangles.size() / 3, r->lightVolumeTriangles());
+            EXPECT_EQ(unmatchedEdges(triangles), 0u) << mesh;
+        }
+    }
+}
+
+TEST_F(VolumetricGpu, TessellatingInComputeIsAsCloseToTheFixedGridAsTheStages) {
+    // The compute pass's mesh (fans where levels meet) and the tessellation stages' (the tessellator's
+    // rings) against the fixed grid they both coarsen: the same grid vertices and levels, so they differ
+    // only inside transition blocks, each flat to the tolerance. From the fog hall's camera and from
+    // inside the beam, where culling leaves part of the volume out.
+    const Scene& fog = fogScene();
+    for (const Camera& camera : {fog.camera, fogCameraInBeam()}) {
+        VolumetricSettings fixed;
+        fixed.shadowMapSize = 256;
+        fixed.dynamicTessellation = false;
+        const Image reference = renderLightVolume(fog, camera, fixed, "fog_mesh_fixed");
+        ASSERT_GT(total(reference), 0.0);
+        double distance[2] = {};
+        uint64_t triangles[2] = {};
+        for (const bool inCompute : {true, false}) {
+            VolumetricSettings settings = fixed;
+            settings.dynamicTessellation = true;
+            settings.tessellateInCompute = inCompute;
+            std::string error;
+            auto r = VolumetricRenderer::create(fog, settings, error);
+            ASSERT_NE(r, nullptr) << error;
+            const Image image = render(*r, fog, camera, VolumetricMethod::LightVolume, 0, inCompute ? "fog_mesh_compute" : "fog_mesh_stages");
+            ASSERT_TRUE(allFinite(image));
+            distance[inCompute ? 0 : 1] = relativeL1(image, reference);
+            gl::RenderTarget target = gl::RenderTarget::create(kWidth, kHeight, true, error);
+            ASSERT_TRUE(target) << error;
+            GLuint query = 0;
+            glGenQueries(1, &query);
+            glBeginQuery(GL_PRIMITIVES_GENERATED, query);
+            r->renderLightVolumes(camera, target.framebuffer(), kWidth, kHeight);
+            glEndQuery(GL_PRIMITIVES_GENERATED);
+            GLuint64 n = 0;
+            glGetQueryObjectui64v(query, GL_QUERY_RESULT, &n);
+            glDeleteQueries(1, &query);
+            triangles[inCompute ? 0 : 1] = n;
+        }
+        std::printf("rel L1 against the fixed grid: in compute %.2e (%llu triangles), by the stages %.2e (%llu)\n", distance[0],
+                    static_cast<unsigned long long>(triangles[0]), distance[1], static_cast<unsigned long long>(triangles[1]));
+        EXPECT_LT(distance[0], 1.5 * distance[1] + 1e-3);
+        EXPECT_GT(triangles[0], 0u);
+        EXPECT_LT(triangles[0], triangles[1] * 3 / 2) << "fans where levels meet cost few triangles";
     }
 }
 

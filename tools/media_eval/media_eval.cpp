@@ -185,10 +185,18 @@ int main(int argc, char** argv) {
     app.add_flag("--shade-hidden-boundaries", shadeHidden,
                  "shade the light volume's boundaries behind the visible surface too, instead of counting them in the "
                  "stencil buffer (VolumetricSettings::countHiddenBoundaries off)");
+    bool countInFront = media::VolumetricSettings{}.countInFrontOfSurface;
+    app.add_flag("--count-in-front,!--count-behind", countInFront,
+                 "light volumes: count the boundaries in front of the visible surface (plus the eye's count) or those "
+                 "behind it, z-fail style (VolumetricSettings::countInFrontOfSurface)");
     bool closedFormAirlight = false;
     app.add_flag("--closed-form-airlight", closedFormAirlight,
                  "light volumes: evaluate the airlight's exp(z) E1(z) in closed form per fragment instead of reading "
                  "its table (VolumetricSettings::airlightTable off)");
+    bool tessellateInCompute = media::VolumetricSettings{}.tessellateInCompute;
+    app.add_flag("--tessellate-in-compute,!--tessellate-in-stages", tessellateInCompute,
+                 "dynamic tessellation: the patches' triangles written by a compute pass and drawn with one multi-draw, or "
+                 "made by the tessellation stages (VolumetricSettings::tessellateInCompute)");
     int patchCells = media::VolumetricSettings{}.tessellationPatchCells;
     app.add_option("--patch-cells", patchCells, "dynamic tessellation: grid cells along a patch's side (its finest level)")
         ->check(CLI::IsMember({4, 8, 16, 32}))
@@ -218,7 +226,13 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(-0.999f, 0.999f));
     CLI11_PARSE(app, argc, argv);
 
-    Scene scene = loadScene(scenePath);
+    Scene scene;
+    try {
+        scene = loadScene(scenePath);
+    } catch (const SceneError& e) {
+        std::fprintf(stderr, "lightwire-media-eval: --scene: %s\n", e.what());
+        return 2;
+    }
     if (addMedium.size() == 2) {
         scene.medium = Medium{glm::vec3(addMedium[0]), glm::vec3(addMedium[1]), 0.0f};
         if (const std::string e = validateMedium(*scene.medium); !e.empty()) {
@@ -370,7 +384,9 @@ int main(int argc, char** argv) {
     vs.lightVolumeGridSize = gridSize;
     vs.tessellationTolerance = tessTolerance;
     vs.tessellationPatchCells = patchCells;
+    vs.tessellateInCompute = tessellateInCompute;
     vs.countHiddenBoundaries = !shadeHidden;
+    vs.countInFrontOfSurface = countInFront;
     vs.airlightTable = !closedFormAirlight;
     auto renderer = media::VolumetricRenderer::create(scene, vs, error);
     if (!renderer) {

@@ -4,7 +4,8 @@
 // (seen from outside) is where the ray enters lit space: -A; a back face is where it leaves: +A.
 // Clamping at the scene distance makes the pairs behind the first surface cancel exactly.
 // Early depth and stencil tests: with the hidden-boundary count (light_volume_surface.frag) the
-// fragments behind the scene are only counted in the stencil buffer, never shaded.
+// fragments behind the scene are never shaded (counted in the stencil buffer the z-fail way, or with
+// countInFrontOfSurface not touched at all, so that the coarse depth test drops them by the tile).
 layout(early_fragment_tests) in;
 in vec3 vWorld;
 uniform vec3 uEye;

@@ -10,9 +10,12 @@
 // the apex). The border keeps every grid vertex on both sides. The fan is tessellated too, not drawn
 // from an index buffer by the vertex shader: another stage may round the same arithmetic differently
 // (a texel boundary then moves a vertex), and a fan that misses the border by one ulp leaks.
+// uEyeRayOnly: the draw of light_volume_eye.frag's count, which needs only the grid patches around the
+// eye's ray (eyeRayMayCross): the others, and the fan, are discarded.
 layout(vertices = 1) out;
 layout(std430, binding = 0) readonly buffer Levels { uint levels[]; };
 uniform int uPatches;  // P, grid patches along each side
+uniform bool uEyeRayOnly;
 flat in int vPatch[];     // the patch's id (light_volume_patch.vert)
 patch out int tePatch;
 
@@ -23,6 +26,12 @@ void main() {
     int id = vPatch[0];
     tePatch = id;
     int gridPatches = uPatches * uPatches;
+    if (uEyeRayOnly && (id >= gridPatches || !eyeRayMayCross(ivec2(id % uPatches, id / uPatches)))) {
+        for (int e = 0; e < 4; ++e) gl_TessLevelOuter[e] = 0.0;
+        gl_TessLevelInner[0] = 0.0;
+        gl_TessLevelInner[1] = 0.0;
+        return;
+    }
     if (id >= gridPatches) {
         gl_TessLevelOuter[0] = 1.0;
         gl_TessLevelOuter[1] = full;

@@ -60,3 +60,20 @@ vec3 lightVolumeTexelPoint(ivec2 ij, out bool unoccluded) {
     unoccluded = dist * (1.0 + uShadowBias) >= uFarDistance;
     return uLightPosition + lightDirection(centre) * min(dist, uFarDistance);
 }
+
+// Whether the eye's count (light_volume_eye.frag, VolumetricSettings::countInFrontOfSurface) may cross
+// the grid patch `patchId` (PATCH_CELLS^2 cells): it counts along the ray from the eye straight away
+// from the light, which meets the boundary in the light's direction uEyeDirection, so a patch whose
+// directions lie near it (within 1.5 times the patch's own angular radius around its centre) may. The
+// fan never: its triangles hold the light, so a ray from the light runs in their plane, not across.
+uniform vec3 uEyeDirection;  // unit, from the light through the eye
+bool eyeRayMayCross(ivec2 patchId) {
+    ivec2 lo = patchId * PATCH_CELLS;
+    vec3 centre = lightDirection(gridDisk(lo + PATCH_CELLS / 2));
+    float radius = 0.0;
+    for (int c = 0; c < 4; ++c) {
+        vec3 corner = lightDirection(gridDisk(lo + ivec2(c & 1, c >> 1) * PATCH_CELLS));
+        radius = max(radius, acos(clamp(dot(centre, corner), -1.0, 1.0)));
+    }
+    return acos(clamp(dot(centre, uEyeDirection), -1.0, 1.0)) <= 1.5 * radius + 1e-4;
+}

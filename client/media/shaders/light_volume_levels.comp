@@ -12,7 +12,8 @@
 // outside one side plane of the camera's view pyramid (x = +-w, y = +-w in uCullClipFromWorld, planes
 // through the eye, so no near or far plane: the pass clamps depth instead). Every tessellated vertex is
 // one of those grid vertices, so the patch's triangles lie in their hull, where no view ray of the
-// image reaches, and a shared edge's gap can only open there too.
+// image reaches, and a shared edge's gap can only open there too. With uKeepEyeRay, patches the eye's
+// count may need are kept whatever the view (eyeRayMayCross, light_volume_grid.glsl).
 layout(local_size_x = 256) in;
 layout(std430, binding = 0) writeonly buffer Levels { uint levels[]; };
 uniform int uPatches;
@@ -20,6 +21,7 @@ uniform float uTolerance;
 uniform int uFarFlatCells;
 uniform bool uCull;
 uniform mat4 uCullClipFromWorld;
+uniform bool uKeepEyeRay;
 
 #define SIDE (PATCH_CELLS + 1)
 shared vec4 sVertex[SIDE * SIDE];  // xyz surface point, w = 1 where unoccluded
@@ -80,7 +82,7 @@ void main() {
     atomicOr(sRejected, rejected);
     barrier();
     if (t == 0u) {
-        if (uCull && sOutside != 0u) {
+        if (uCull && sOutside != 0u && !(uKeepEyeRay && eyeRayMayCross(patchId))) {
             levels[patchId.y * uPatches + patchId.x] = 0u;
             return;
         }

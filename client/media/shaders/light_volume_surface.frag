@@ -5,6 +5,10 @@
 // elsewhere. The volume pass leaves that sum in the stencil buffer without shading them (depth test
 // against the scene, +1 for back faces and -1 for front faces that fail it); this full-screen pass,
 // stencil-tested for 1, adds the one airlight per pixel that stands in for all of them.
+// With countInFrontOfSurface the stencil holds the count of the boundaries in front of the surface
+// instead, front faces +1 and back faces -1: the surface's inside minus the eye's, so the pass is
+// tested for 1 where light_volume_eye.frag found the eye outside and for 0 where it found it inside
+// (light_volume_surface.vert).
 uniform vec3 uEye;
 uniform mat4 uWorldFromClip;
 uniform vec2 uViewportSize;
