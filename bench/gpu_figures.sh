@@ -108,6 +108,17 @@ summary() {
     $(col["method"]) == "lightvolume" { ms[++k] = $(col["ms"]); sp[k] = $(col["samples_passed_per_pixel"]) }
     END { if (k == 2) printf "light volume, hidden boundaries counted: %s ms, %s samples shaded a pixel; all shaded: %s ms, %s a pixel\n", ms[1], sp[1], ms[2], sp[2] }
   ' <(sed 's/"[^"]*"/device/g' "$out/media/media_eval.csv" 2>/dev/null) <(sed 's/"[^"]*"/device/g' "$out/media_shade_hidden/media_eval.csv" 2>/dev/null)
+  awk -F, '
+    FNR == 1 { for (i = 1; i <= NF; ++i) col[$i] = i; next }
+    $(col["method"]) == "lightvolume" { ms[++k] = $(col["ms"]) }
+    END { if (k == 2) printf "light volume, boundaries counted in front of the surface: %s ms; behind it (z-fail): %s ms\n", ms[1], ms[2] }
+  ' <(sed 's/"[^"]*"/device/g' "$out/media/media_eval.csv" 2>/dev/null) <(sed 's/"[^"]*"/device/g' "$out/media_count_behind/media_eval.csv" 2>/dev/null)
+  # The light volume with its triangles from the compute pass, beside the default's (tessellation stages).
+  awk -F, '
+    FNR == 1 { for (i = 1; i <= NF; ++i) col[$i] = i; next }
+    $(col["method"]) == "lightvolume" { ms[++k] = $(col["ms"]); tri[k] = $(col["triangles"]) }
+    END { if (k == 2) printf "light volume, tessellated by the stages: %s ms (%s triangles); in compute: %s ms (%s)\n", ms[1], tri[1], ms[2], tri[2] }
+  ' <(sed 's/"[^"]*"/device/g' "$out/media/media_eval.csv" 2>/dev/null) <(sed 's/"[^"]*"/device/g' "$out/media_other_tessellation/media_eval.csv" 2>/dev/null)
   for t in primitives_test clustered_test; do
     [ -f "$out/$t.txt" ] && echo "$t: $(grep -E '^\[  (PASSED|FAILED)  \]' "$out/$t.txt" | tr '\n' ' ')"
   done
@@ -136,6 +147,9 @@ if command -v nvcc >/dev/null; then
   nvccPid=$!
 fi
 step primitives 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5
+# The step past 2^25 (README): largest first, so that the small sizes run after the large ones have
+# been held; NVIDIA's rows add free video memory and the driver's evictions so far.
+step primitives_descending 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 3 --ops compact,sort --reserve-first --descending
 # What GL compute streams in the primitives' own access patterns: their yardstick (the copy row runs on a
 # copy engine on NVIDIA).
 [ -x "$bin/gl45_bandwidth_bench" ] && step bandwidth 60 "$bin/gl45_bandwidth_bench" --min-log2 "${logs[1]}" --max-log2 "${logs[1]}" --runs 5 --workgroups 1056
@@ -151,6 +165,12 @@ step es3_frame 90 bash "$here/clustering/gpu_frame_time.sh" "$bin" $frames $widt
 # The light volume shading every boundary, the hidden ones too: what the stencil count saves.
 step media_shade_hidden 60 bash -c "cd '$bin' && ./lightwire-media-eval --scene scenes/fog/fog.gltf --width $width --height $height \
   --shadow-map $mapSize --frames $mediaFrames --strata 8 --steps 16 --shade-hidden-boundaries --out '$out/media_shade_hidden'"
+# The hidden-boundary count the z-fail way, behind the surface (VolumetricSettings::countInFrontOfSurface off).
+step media_count_behind 60 bash -c "cd '$bin' && ./lightwire-media-eval --scene scenes/fog/fog.gltf --width $width --height $height \
+  --shadow-map $mapSize --frames $mediaFrames --strata 8 --steps 16 --count-behind --out '$out/media_count_behind'"
+# The other way to build the dynamic tessellation's triangles (VolumetricSettings::tessellateInCompute).
+step media_other_tessellation 60 bash -c "cd '$bin' && ./lightwire-media-eval --scene scenes/fog/fog.gltf --width $width --height $height \
+  --shadow-map $mapSize --frames $mediaFrames --strata 8 --steps 16 --tessellate-in-compute --out '$out/media_other_tessellation'"
 # Steps from 4: the light volume's time must fall inside the march's sweep for the equal-time comparison.
 step media 90 bash -c "cd '$bin' && ./lightwire-media-eval --scene scenes/fog/fog.gltf --width $width --height $height \
   --shadow-map $mapSize --frames $mediaFrames --strata 8 --steps 4 8 16 32 64 128 256 --out '$out/media'"

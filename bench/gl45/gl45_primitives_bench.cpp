@@ -9,7 +9,10 @@
 //   gl45_primitives_bench --min-log2 24 --max-log2 28 --runs 15 --ops copy,compact,scan,sort
 //   gl45_primitives_bench --workgroups 1056 --items 16 --radix-bits 8 --shared
 //   gl45_primitives_bench --min-log2 24 --max-log2 28 --ops compact,sort --reserve-first --descending --storage none
-//                                                 # how the large buffers come to be (the step past 2^25)
+//   gl45_primitives_bench --min-log2 24 --max-log2 25 --ops compact --hold-mib 4096
+//                                                 # how the large buffers come to be (the step past 2^25);
+//                                                 # with GL_NVX_gpu_memory_info each row adds free video
+//                                                 # memory and the driver's evictions so far
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -32,6 +35,11 @@ using lw::gl::Buffer;
 
 // GL_NVX_gpu_memory_info: free video memory in KiB (NVIDIA only); elsewhere the SSBO limit decides.
 constexpr GLenum kNvxAvailableVidmemKiB = 0x9049;
+// ... and how often, and how much, the driver has evicted from video memory since the context began:
+// each row prints them, since the step past 2^25 (README) comes and goes with what a run holds.
+constexpr GLenum kNvxEvictionCount = 0x904A;
+constexpr GLenum kNvxEvictedKiB = 0x904B;
+bool gMemoryInfo = false;
 
 struct Args {
     int minLog2 = 20;
@@ -44,6 +52,7 @@ struct Args {
     // How the large buffers come to be (README: the step past 2^25 moves with them).
     bool reserveFirst = false;
     bool descending = false;
+    int holdMiB = 0;
     std::string storage = "dynamic";
 };
 
@@ -78,6 +87,8 @@ Args parse(int argc, char** argv) {
                  "allocate every large buffer, the sort's temporaries included, before any upload or kernel runs "
                  "(default: the sort's temporaries grow at its first call of each size)");
     app.add_flag("--descending", a.descending, "largest input first");
+    app.add_option("--hold-mib", a.holdMiB, "also hold (and clear once, so that it is backed) a buffer of this many MiB that no op reads")
+        ->check(CLI::Range(0, 1 << 20));
     app.add_option("--storage", a.storage,
                    "storage flags of the buffers the primitives read and write: dynamic (GL_DYNAMIC_STORAGE_BIT) or none "
                    "(0: no CPU access; needs the staged upload)")
@@ -107,8 +118,16 @@ Buffer makeBuffer(size_t elements, bool cpuWritable = true) {
 }
 
 void row(const char* op, size_t n, double ms, double bytes, size_t temp) {
-    std::printf("%-14s 2^%-3d %11zu %10.4f %9.2f %9.1f %14zu\n", op, int(std::lround(std::log2(double(n)))), n, ms,
+    std::printf("%-14s 2^%-3d %11zu %10.4f %9.2f %9.1f %14zu", op, int(std::lround(std::log2(double(n)))), n, ms,
                 double(n) / (ms * 1e6), bytes / (ms * 1e6), temp);
+    if (gMemoryInfo) {
+        GLint freeKiB = 0, evictions = 0, evictedKiB = 0;
+        glGetIntegerv(kNvxAvailableVidmemKiB, &freeKiB);
+        glGetIntegerv(kNvxEvictionCount, &evictions);
+        glGetIntegerv(kNvxEvictedKiB, &evictedKiB);
+        std::printf(" %10d %9d %11d", freeKiB / 1024, evictions, evictedKiB / 1024);
+    }
+    std::printf("\n");
     std::fflush(stdout);
 }
 
@@ -145,7 +164,10 @@ int main(int argc, char** argv) {
         }
     }
     std::printf("runs: median of %d after 1 warm-up; N = 2^%d .. 2^%d\n\n", args.runs, args.minLog2, maxLog2);
-    std::printf("%-14s %-5s %11s %10s %9s %9s %14s\n", "op", "N", "elements", "ms", "Gelem/s", "GB/s", "temp bytes");
+    gMemoryInfo = ctx->hasExtension("GL_NVX_gpu_memory_info");
+    std::printf("%-14s %-5s %11s %10s %9s %9s %14s", "op", "N", "elements", "ms", "Gelem/s", "GB/s", "temp bytes");
+    if (gMemoryInfo) std::printf(" %10s %9s %11s", "free MiB", "evictions", "evicted MiB");
+    std::printf("\n");
 
     const size_t maxN = size_t(1) << maxLog2;
     // Only the buffers the chosen ops need. The kernels' step past 2^25 (README) moves with the buffers
@@ -171,6 +193,12 @@ int main(int argc, char** argv) {
     };
     Buffer values = wants(args, "sortkv") ? makeBuffer(maxN, dynamic) : Buffer();
     Buffer count = makeBuffer(4);
+    Buffer held;
+    if (args.holdMiB > 0) {
+        held = makeBuffer(size_t(args.holdMiB) << 18, false);
+        const uint32_t zero = 0;
+        glClearNamedBufferData(held.handle(), GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
+    }
     if (args.reserveFirst) {
         const auto maxN32 = uint32_t(maxN);
         prims->reserve(lw::gl45::GpuPrimitives::Op::Compact, maxN32);

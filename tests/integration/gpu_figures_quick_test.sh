@@ -26,6 +26,8 @@ expect '^light volume \(shadow map 256, dynamic tessellation, [0-9]+ triangles; 
 expect '^  (ray marching at equal time|equal time), against the reference: '
 expect '^  (ray marching at equal time|equal time), against the 4096-step march: '
 expect '^light volume, hidden boundaries counted: [0-9.]+ ms, [0-9.]+ samples shaded a pixel; all shaded: [0-9.]+ ms, [0-9.]+ a pixel'
+expect '^light volume, boundaries counted in front of the surface: [0-9.]+ ms; behind it \(z-fail\): [0-9.]+ ms'
+expect '^light volume, tessellated by the stages: [0-9.]+ ms \([0-9]+ triangles\); in compute: [0-9.]+ ms \([0-9]+\)'
 expect '^GL compute streaming, 2\^17 u32, chunked: read [0-9.]+ GB/s'
 [ $status = 0 ] && echo "summary complete"
 exit $status
