@@ -10,6 +10,7 @@
 //   gl45_primitives_bench --workgroups 1056 --items 16 --radix-bits 8 --shared
 //   gl45_primitives_bench --min-log2 24 --max-log2 28 --ops compact,sort --reserve-first --descending --storage none
 //   gl45_primitives_bench --min-log2 24 --max-log2 25 --ops compact --hold-mib 4096
+//   gl45_primitives_bench --min-log2 24 --max-log2 28 --ops compact,sort --lean
 //                                                 # how the large buffers come to be (the step past 2^25);
 //                                                 # with GL_NVX_gpu_memory_info each row adds free video
 //                                                 # memory and the driver's evictions so far
@@ -53,6 +54,7 @@ struct Args {
     bool reserveFirst = false;
     bool descending = false;
     int holdMiB = 0;
+    bool lean = false;
     std::string storage = "dynamic";
 };
 
@@ -87,6 +89,9 @@ Args parse(int argc, char** argv) {
                  "allocate every large buffer, the sort's temporaries included, before any upload or kernel runs "
                  "(default: the sort's temporaries grow at its first call of each size)");
     app.add_flag("--descending", a.descending, "largest input first");
+    app.add_flag("--lean", a.lean,
+                 "hold only what the timed op reads and writes: the staging buffer lives for one upload, and a sort "
+                 "uploads its input again before each run instead of copying it from a pristine buffer");
     app.add_option("--hold-mib", a.holdMiB, "also hold (and clear once, so that it is backed) a buffer of this many MiB that no op reads")
         ->check(CLI::Range(0, 1 << 20));
     app.add_option("--storage", a.storage,
@@ -96,6 +101,7 @@ Args parse(int argc, char** argv) {
         ->capture_default_str();
     try {
         app.parse(argc, argv);
+        if (a.lean && a.directUpload) throw CLI::ValidationError("--lean", "stages its uploads: not with --direct-upload");
         if (a.storage == "none" && a.directUpload) throw CLI::ValidationError("--storage none", "needs the staged upload, not --direct-upload");
         if (a.maxLog2 != 0 && a.maxLog2 < a.minLog2) throw CLI::ValidationError("--max-log2", "below --min-log2");
     } catch (const CLI::ParseError& e) {
@@ -178,14 +184,21 @@ int main(int argc, char** argv) {
     const bool dynamic = args.storage == "dynamic";
     Buffer a = makeBuffer(maxN, dynamic);
     Buffer b = outOfPlace ? makeBuffer(maxN, dynamic) : Buffer();
-    Buffer pristine = sorts ? makeBuffer(maxN, dynamic) : Buffer();
-    Buffer staging = args.directUpload ? Buffer() : makeBuffer(maxN);
+    Buffer pristine = sorts && !args.lean ? makeBuffer(maxN, dynamic) : Buffer();
+    Buffer staging = args.directUpload || args.lean ? Buffer() : makeBuffer(maxN);
     // Inputs reach the GPU through `staging` and a device copy: NVIDIA's driver may move a buffer that
     // takes large CPU uploads to system memory, or shadow it, which the timed kernels then pay for.
     auto upload = [&](const Buffer& to, const std::vector<uint32_t>& host) {
         const auto bytes = GLsizeiptr(host.size() * 4);
         if (args.directUpload) {
             glNamedBufferSubData(to.handle(), 0, bytes, host.data());
+            return;
+        }
+        if (args.lean) {
+            Buffer once = makeBuffer(host.size());
+            glNamedBufferSubData(once.handle(), 0, bytes, host.data());
+            glCopyNamedBufferSubData(once.handle(), to.handle(), 0, 0, bytes);
+            glFinish();  // before `once` is deleted
             return;
         }
         glNamedBufferSubData(staging.handle(), 0, bytes, host.data());
@@ -267,10 +280,13 @@ int main(int argc, char** argv) {
             if (!wants(args, kv ? "sortkv" : "sort")) continue;
             std::vector<uint32_t> host(n);
             for (auto& x : host) x = rng();
-            upload(pristine, host);
+            if (!args.lean) upload(pristine, host);
             const double ms = lw::bench::medianGpuMs(
                 args.runs,
-                [&] { glCopyNamedBufferSubData(pristine.handle(), a.handle(), 0, 0, GLsizeiptr(n * 4)); },
+                [&] {
+                    if (args.lean) upload(a, host);
+                    else glCopyNamedBufferSubData(pristine.handle(), a.handle(), 0, 0, GLsizeiptr(n * 4));
+                },
                 [&] { prims->radixSort(a, kv ? &values : nullptr, n32, 32); });
             row(kv ? "sort k+v u32" : "sort keys u32", n, ms, (kv ? 64.0 : 32.0) * double(n),
                 prims->temporaryBytes(kv ? lw::gl45::GpuPrimitives::Op::RadixSortWithValues
