@@ -91,6 +91,24 @@ Image renderLightVolume(const Scene& scene, const Camera& camera, const Volumetr
     return render(*r, scene, camera, VolumetricMethod::LightVolume, 0, name);
 }
 
+// The triangles one renderLightVolumes draws (GL_PRIMITIVES_GENERATED; with the count in front of the
+// surface, the eye's pixel's included), the shadow maps as the last render left them.
+uint64_t trianglesDrawn(VolumetricRenderer& r, const Camera& camera) {
+    std::string error;
+    gl::RenderTarget target = gl::RenderTarget::create(kWidth, kHeight, true, error);
+    EXPECT_TRUE(target) << error;
+    if (!target) return 0;
+    GLuint query = 0;
+    glGenQueries(1, &query);
+    glBeginQuery(GL_PRIMITIVES_GENERATED, query);
+    r.renderLightVolumes(camera, target.framebuffer(), kWidth, kHeight);
+    glEndQuery(GL_PRIMITIVES_GENERATED);
+    GLuint64 n = 0;
+    glGetQueryObjectui64v(query, GL_QUERY_RESULT, &n);
+    glDeleteQueries(1, &query);
+    return n;
+}
+
 class VolumetricGpu : public ::testing::Test {
 protected:
     void SetUp() override {
@@ -418,17 +436,7 @@ TEST_F(VolumetricGpu, CullingOffScreenPatchesLeavesTheSameImage) {
             auto r = VolumetricRenderer::create(fog, settings, error);
             ASSERT_NE(r, nullptr) << error;
             images[cull ? 0 : 1] = render(*r, fog, camera, VolumetricMethod::LightVolume, 0, cull ? "fog_inside_culled" : "fog_inside_unculled");
-            gl::RenderTarget target = gl::RenderTarget::create(kWidth, kHeight, true, error);
-            ASSERT_TRUE(target) << error;
-            GLuint query = 0;
-            glGenQueries(1, &query);
-            glBeginQuery(GL_PRIMITIVES_GENERATED, query);
-            r->renderLightVolumes(camera, target.framebuffer(), kWidth, kHeight);
-            glEndQuery(GL_PRIMITIVES_GENERATED);
-            GLuint64 n = 0;
-            glGetQueryObjectui64v(query, GL_QUERY_RESULT, &n);
-            glDeleteQueries(1, &query);
-            triangles[cull ? 0 : 1] = n;
+            triangles[cull ? 0 : 1] = trianglesDrawn(*r, camera);
         }
         std::printf("from inside the beam: %llu triangles culled, %llu not\n", static_cast<unsigned long long>(triangles[0]),
                     static_cast<unsigned long long>(triangles[1]));
@@ -492,17 +500,7 @@ TEST_F(VolumetricGpu, TessellatingInComputeIsAsCloseToTheFixedGridAsTheStages) {
             const Image image = render(*r, fog, camera, VolumetricMethod::LightVolume, 0, inCompute ? "fog_mesh_compute" : "fog_mesh_stages");
             ASSERT_TRUE(allFinite(image));
             distance[inCompute ? 0 : 1] = relativeL1(image, reference);
-            gl::RenderTarget target = gl::RenderTarget::create(kWidth, kHeight, true, error);
-            ASSERT_TRUE(target) << error;
-            GLuint query = 0;
-            glGenQueries(1, &query);
-            glBeginQuery(GL_PRIMITIVES_GENERATED, query);
-            r->renderLightVolumes(camera, target.framebuffer(), kWidth, kHeight);
-            glEndQuery(GL_PRIMITIVES_GENERATED);
-            GLuint64 n = 0;
-            glGetQueryObjectui64v(query, GL_QUERY_RESULT, &n);
-            glDeleteQueries(1, &query);
-            triangles[inCompute ? 0 : 1] = n;
+            triangles[inCompute ? 0 : 1] = trianglesDrawn(*r, camera);
         }
         std::printf("rel L1 against the fixed grid: in compute %.2e (%llu triangles), by the stages %.2e (%llu)\n", distance[0],
                     static_cast<unsigned long long>(triangles[0]), distance[1], static_cast<unsigned long long>(triangles[1]));
