@@ -1,4 +1,4 @@
-// #version and PATCH_CELLS are prepended.
+// #version, PATCH_CELLS and light_volume_grid.glsl are prepended.
 // Tessellation levels of one light-volume patch. Patches 0 .. P^2-1 (id = y * P + x) cover
 // the grid, with levels from light_volume_levels.comp: the patch's own level inside, and on each edge
 // the larger of the two patches that share it, so both sides cut the edge at the same grid vertices,

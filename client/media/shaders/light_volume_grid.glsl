@@ -2,9 +2,10 @@
 // grid over the square [-1, 1]^2, mapped onto the unit disk (Shirley-Chiu concentric map, so the square's
 // border lands on the cone's rim) and from there onto directions inside the spot's cone; each vertex is
 // pushed out along its direction to the shadow-map distance (or to uFarDistance where nothing occludes).
-// Version-less: prepended after the #version line to light_volume.vert, light_volume.tese and
-// light_volume_levels.comp (volumetric_renderer.cpp), so the fixed grid and the dynamically tessellated
-// one place every grid vertex with the same arithmetic, bit for bit.
+// Version-less: prepended after the #version line to light_volume.vert, light_volume.tesc,
+// light_volume.tese, light_volume_levels.comp and light_volume_mesh.comp (volumetric_renderer.cpp), so
+// the fixed grid and the dynamically tessellated one place every grid vertex with the same arithmetic,
+// bit for bit.
 uniform sampler2D uShadowDistance;  // R32F radial distance, NEAREST
 uniform int uGridSize;              // N
 uniform vec3 uLightPosition;
