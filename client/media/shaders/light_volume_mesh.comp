@@ -10,7 +10,8 @@
 // centre (a grid vertex: s >= 2 there) to every vertex of its border. Both sides of every edge then
 // cut it at the same grid vertices, which the one vertex shader places once per index: the surface is
 // closed (no T-junctions), with no rounding of two stages to agree on.
-// Level 0 (a culled patch) writes an empty command. Winding: clockwise in (i, j), as the fixed grid's
+// Beside each command, the eye's count (light_volume_eye.frag) gets one that draws the patch only
+// where its ray may cross it (eyeRayMayCross). Level 0 (a culled patch) writes empty ones. Winding: clockwise in (i, j), as the fixed grid's
 // faces (i,j) (i+1,j+1) (i+1,j), which face out of the lit volume (shared/light_volume.cpp).
 layout(local_size_x = 64) in;
 layout(std430, binding = 0) readonly buffer Levels { uint levels[]; };
