@@ -200,6 +200,8 @@ GpuPrimitives::Plan GpuPrimitives::plan(uint32_t n) const {
     return p;
 }
 
+size_t GpuPrimitives::partialsFor(const Plan& p) { return (2 * size_t(p.groups) + 2) * kElementBytes; }
+
 void GpuPrimitives::ensure(gl::Buffer& buffer, size_t& capacity, size_t bytes) {
     if (buffer && capacity >= bytes) return;
     // Grow by half again, so a slowly growing n does not reallocate every call.
@@ -247,7 +249,7 @@ void GpuPrimitives::dispatch(const gl::Program& prog, const Plan& p, uint32_t n,
 
 void GpuPrimitives::scan(const gl::Buffer& in, gl::Buffer& out, uint32_t n, bool inclusive) {
     const Plan p = plan(n);
-    ensure(partials_, partialsBytes_, (2 * size_t(p.groups) + 2) * kElementBytes);
+    ensure(partials_, partialsBytes_, partialsFor(p));
     // Step 1: chunk sums.
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, in.handle());
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, partials_.handle());
@@ -280,7 +282,7 @@ void GpuPrimitives::inclusiveScan(const gl::Buffer& in, gl::Buffer& out, uint32_
 GpuPrimitives::Plan GpuPrimitives::countAndScan(const gl::Buffer& keys, const gl::Buffer* flags, uint32_t n, int pred,
                                                 uint32_t bit) {
     const Plan p = plan(n);
-    ensure(partials_, partialsBytes_, (2 * size_t(p.groups) + 2) * kElementBytes);
+    ensure(partials_, partialsBytes_, partialsFor(p));
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, keys.handle());
     if (flags != nullptr) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 5, flags->handle());
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, partials_.handle());
@@ -376,9 +378,7 @@ void GpuPrimitives::radixSort(gl::Buffer& keys, gl::Buffer* values, uint32_t n, 
     if (!checkSize(keys, n, "keys", "radixSort") || (values != nullptr && !checkSize(*values, n, "values", "radixSort")))
         return;
     const Plan p = plan(n);
-    ensure(sortKeys_, sortKeysBytes_, size_t(n) * kElementBytes);
-    if (values != nullptr) ensure(sortValues_, sortValuesBytes_, size_t(n) * kElementBytes);
-    ensure(counts_, countsBytes_, size_t(kMaxRadix) * p.groups * kElementBytes);
+    reserve(values != nullptr ? Op::RadixSortWithValues : Op::RadixSort, n);
 
     GLuint srcK = keys.handle(), dstK = sortKeys_.handle();
     GLuint srcV = values != nullptr ? values->handle() : 0, dstV = values != nullptr ? sortValues_.handle() : 0;
@@ -439,7 +439,7 @@ uint32_t GpuPrimitives::reduceByKey(const gl::Buffer& keys, const gl::Buffer& va
 
 size_t GpuPrimitives::temporaryBytes(Op op, uint32_t n) const {
     const Plan p = plan(n);
-    const size_t partials = (2 * size_t(p.groups) + 2) * kElementBytes;
+    const size_t partials = partialsFor(p);
     switch (op) {
         case Op::Scan:
         case Op::Compact:
@@ -450,7 +450,7 @@ size_t GpuPrimitives::temporaryBytes(Op op, uint32_t n) const {
             const size_t counts = size_t(1u << radixBits_) * p.groups * kElementBytes;
             // The counts' own scan needs partials for (radix * P) elements.
             const Plan pc = plan(uint32_t((1u << radixBits_) * p.groups));
-            const size_t countPartials = std::max(partials, (2 * size_t(pc.groups) + 2) * kElementBytes);
+            const size_t countPartials = std::max(partials, partialsFor(pc));
             const size_t pingPong = size_t(n) * kElementBytes * (op == Op::RadixSortWithValues ? 2 : 1);
             return counts + countPartials + pingPong;
         }
@@ -460,13 +460,13 @@ size_t GpuPrimitives::temporaryBytes(Op op, uint32_t n) const {
 
 void GpuPrimitives::reserve(Op op, uint32_t n) {
     const Plan p = plan(n);
-    size_t partials = (2 * size_t(p.groups) + 2) * kElementBytes;
+    size_t partials = partialsFor(p);
     if (op == Op::RadixSort || op == Op::RadixSortWithValues) {
         ensure(sortKeys_, sortKeysBytes_, size_t(n) * kElementBytes);
         if (op == Op::RadixSortWithValues) ensure(sortValues_, sortValuesBytes_, size_t(n) * kElementBytes);
         ensure(counts_, countsBytes_, size_t(kMaxRadix) * p.groups * kElementBytes);
-        const Plan pc = plan(uint32_t((1u << radixBits_) * p.groups));
-        partials = std::max(partials, (2 * size_t(pc.groups) + 2) * kElementBytes);
+        // the counts' own scan (radixSort)
+        partials = std::max(partials, partialsFor(plan(uint32_t((1u << radixBits_) * p.groups))));
     }
     ensure(partials_, partialsBytes_, partials);
 }

@@ -119,6 +119,8 @@ private:
     Plan plan(uint32_t n) const;
     const gl::Program& program(int kernel, int pred = 4, bool values = false, bool writeInvalid = false,
                                int segOp = 0);
+    // Bytes of partials_ a pass of plan p uses: per-chunk totals, their scan, two totals.
+    static size_t partialsFor(const Plan& p);
     void ensure(gl::Buffer& buffer, size_t& capacity, size_t bytes);
     bool checkSize(const gl::Buffer& buffer, uint32_t n, const char* what, const char* call) const;
     void dispatch(const gl::Program& program, const Plan& plan, uint32_t n, uint32_t shift, uint32_t mode,

@@ -230,8 +230,6 @@ bool VolumetricRenderer::ensureLightVolumeMesh(std::string& error) {
         }
         levelsProgram_ = gl::compileComputeProgram(withGrid(kShader_light_volume_levels_comp, cells), "light_volume_levels.comp", error);
         if (!levelsProgram_) return false;
-        meshProgram_ = gl::compileComputeProgram(withGrid(kShader_light_volume_mesh_comp, cells), "light_volume_mesh.comp", error);
-        if (!meshProgram_) return false;
         // Mesa's llvmpipe (CI) mixes up the patches of one large tessellated draw (64 patches at full
         // level already lose some and repeat others: LightVolumeSurfaceIsClosed caught it); 16 a draw
         // keeps it right there. Other drivers get the patches in one draw.
@@ -253,6 +251,10 @@ bool VolumetricRenderer::ensureLightVolumeMesh(std::string& error) {
         glNamedBufferStorage(name, GLsizeiptr(size_t(patches_) * size_t(patches_) * 4), nullptr, 0);
         levels_ = gl::Buffer(name);
         if (settings_.tessellateInCompute) {
+            if (!meshProgram_) {
+                meshProgram_ = gl::compileComputeProgram(withGrid(kShader_light_volume_mesh_comp, cells), "light_volume_mesh.comp", error);
+                if (!meshProgram_) return false;
+            }
             // A slot of 2 cells^2 triangles per patch (light_volume_mesh.comp's capacity), then the fan,
             // which never changes; its command (the last) is written here, the patches' by the pass.
             const size_t patchIndices = size_t(patches_) * size_t(patches_) * 2 * size_t(cells) * size_t(cells) * 3;
