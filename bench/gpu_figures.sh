@@ -156,7 +156,7 @@ step primitives_lean 90 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --m
 # copy engine on NVIDIA).
 [ -x "$bin/gl45_bandwidth_bench" ] && step bandwidth 60 "$bin/gl45_bandwidth_bench" --min-log2 "${logs[1]}" --max-log2 "${logs[1]}" --runs 5 --workgroups 1056
 if [ -n "$nvccPid" ]; then
-  if wait "$nvccPid"; then step cub 40 "$out/cub_primitives_bench" "$cubRuns" "${logs[1]}" "${logs[0]}"
+  if wait "$nvccPid"; then step cub 40 "$out/cub_primitives_bench" "${logs[0]}" "${logs[1]}" "$cubRuns"
   else echo "== cub: nvcc failed ($out/nvcc.txt)"; failed+=(cub); fi
 else echo "== cub: no nvcc on PATH, CUB's side not run"; fi
 step clustered 90 "$bin/clustered_bench" --scene "$bin/scenes/atrium/atrium.gltf" --width $width --height $height --lights $lights --frames 5
