@@ -56,6 +56,7 @@ struct Args {
     int holdMiB = 0;
     bool lean = false;
     std::string storage = "dynamic";
+    int sliceLog2 = 0;
 };
 
 // Flags through CLI11, as every other tool of the project: a bad value names the flag, --help lists them.
@@ -80,6 +81,11 @@ Args parse(int argc, char** argv) {
     app.add_option("--items", a.options.itemsPerThread, "elements per thread per tile, a multiple of 4 (default 16, or 8)")
         ->check(CLI::IsMember({4u, 8u, 12u, 16u, 20u, 24u, 28u, 32u}));
     app.add_option("--radix-bits", a.options.radixBitsPerPass, "digit width of one radix pass")->check(CLI::IsMember({4u, 8u}))->capture_default_str();
+    app.add_option("--slice-log2", a.sliceLog2,
+                   "scan and compaction walk the input in slices of 2^K elements, the three steps once per slice (0: one "
+                   "slice, the library's default)")
+        ->check(CLI::Range(0, 31))
+        ->capture_default_str();
     app.add_flag("--shared", a.options.forceSharedMemory, "shared-memory workgroup scans even where subgroup arithmetic exists");
     app.add_flag("--verify", a.verify, "check every result against the CPU (slow for large inputs)");
     app.add_flag("--direct-upload", a.directUpload,
@@ -107,6 +113,7 @@ Args parse(int argc, char** argv) {
     } catch (const CLI::ParseError& e) {
         std::exit(app.exit(e));
     }
+    if (a.sliceLog2 != 0) a.options.sliceElements = uint32_t(1) << std::min(a.sliceLog2, 31);
     return a;
 }
 

@@ -29,6 +29,7 @@ enum Pred : int { kPredFlags = 0, kPredNonZero = 1, kPredBitClear = 2, kPredHead
 constexpr uint32_t kModeInclusive = 1;
 constexpr uint32_t kModeAddBase = 2;
 constexpr uint32_t kModeWriteTotal = 4;
+constexpr uint32_t kModeCarry = 8;
 
 // The shader's element is a tightly packed u32 (std430 uint[] has a 4-byte stride) and its vector loads
 // are uvec4: buffers are read from offset 0, so the 16-byte alignment holds.
@@ -56,6 +57,12 @@ std::string withDefines(const char* source, const std::string& defines) {
 }
 
 uint32_t divUp(uint32_t a, uint32_t b) { return (a + b - 1) / b; }
+
+// Binds elements [first, first + n) of `buffer` (n > 0) as SSBO `binding`: a slice's chunks start at 0.
+void bindElements(GLuint binding, const gl::Buffer& buffer, uint32_t first, uint32_t n) {
+    glBindBufferRange(GL_SHADER_STORAGE_BUFFER, binding, buffer.handle(), GLintptr(first) * GLintptr(kElementBytes),
+                      GLsizeiptr(n) * GLsizeiptr(kElementBytes));
+}
 
 // Asks the GPU for its SM count (gl_SMCountNV): with P a multiple of it every SM gets the same number of
 // equal chunks, so no SM idles through a last, partial wave.
@@ -120,6 +127,20 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
         return nullptr;
     }
     p->radixBits_ = options.radixBitsPerPass;
+    // Slices are whole tiles, so a slice's first element keeps the 16-byte alignment of the vector loads;
+    // the binding offset must also meet the SSBO offset alignment (16 to 256 bytes on common drivers).
+    if (options.sliceElements != 0) {
+        const uint32_t tile = kWorkgroupSize * p->items_;
+        p->slice_ = std::max(options.sliceElements / tile, 1u) * tile;
+        GLint alignment = 0;
+        glGetIntegerv(GL_SHADER_STORAGE_BUFFER_OFFSET_ALIGNMENT, &alignment);
+        if (alignment <= 0 || (size_t(p->slice_) * kElementBytes) % size_t(alignment) != 0) {
+            error = fmt::format("GpuPrimitives: slices of {} elements do not meet this GPU's SSBO offset alignment "
+                                "of {} bytes",
+                                p->slice_, alignment);
+            return nullptr;
+        }
+    }
 
     GLint64 maxBlock = 0;
     glGetInteger64v(GL_MAX_SHADER_STORAGE_BLOCK_SIZE, &maxBlock);
@@ -166,10 +187,11 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
 GpuPrimitives::~GpuPrimitives() = default;
 
 std::string GpuPrimitives::description() const {
-    return fmt::format("tile {}x{}, P <= {}, {}, radix {} bits/pass, max {} elements", wg_, items_, maxGroups_,
+    return fmt::format("tile {}x{}, P <= {}, {}, radix {} bits/pass, {}, max {} elements", wg_, items_, maxGroups_,
                        useSubgroups_ ? fmt::format("subgroup arithmetic ({} wide)", subgroupSize_)
                                      : std::string("shared-memory scan"),
-                       radixBits_, maxElements_);
+                       radixBits_, slice_ != 0 ? fmt::format("slices of {} elements", slice_) : "one slice",
+                       maxElements_);
 }
 
 const gl::Program& GpuPrimitives::program(int kernel, int pred, bool values, bool writeInvalid, int segOp) {
@@ -248,21 +270,27 @@ void GpuPrimitives::dispatch(const gl::Program& prog, const Plan& p, uint32_t n,
 }
 
 void GpuPrimitives::scan(const gl::Buffer& in, gl::Buffer& out, uint32_t n, bool inclusive) {
-    const Plan p = plan(n);
+    const uint32_t step = sliceFor(n);
+    const Plan p = plan(step);
     ensure(partials_, partialsBytes_, partialsFor(p));
-    // Step 1: chunk sums.
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, in.handle());
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, partials_.handle());
-    dispatch(program(kReduce, kPredNone), p, n, 0, 0, 0, 0, p.groups);
-    // Step 2: one workgroup scans the P sums in place; the grand total lands at partials_[P].
     const Plan one{1, divUp(p.groups, wg_ * items_)};
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, partials_.handle());
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, partials_.handle());
-    dispatch(program(kScan), one, p.groups, 0, kModeWriteTotal, p.groups, 0, 1);
-    // Step 3: each chunk scanned from its offset.
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, in.handle());
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, out.handle());
-    dispatch(program(kScan), p, n, 0, kModeAddBase | (inclusive ? kModeInclusive : 0), 0, 0, p.groups);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, partials_.handle());
+    for (uint32_t first = 0; first < n; first += step) {
+        const uint32_t count = std::min(step, n - first);
+        // Step 1: chunk sums.
+        bindElements(0, in, first, count);
+        dispatch(program(kReduce, kPredNone), p, count, 0, 0, 0, 0, p.groups);
+        // Step 2: one workgroup scans the P sums in place, from the slices' total so far; the new total
+        // lands at partials_[P].
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, partials_.handle());
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, partials_.handle());
+        dispatch(program(kScan), one, p.groups, 0, kModeWriteTotal | (first > 0 ? kModeCarry : 0), p.groups, 0, 1);
+        // Step 3: each chunk scanned from its offset. (In place, as the radix counts are, stays correct:
+        // a slice's step 1 reads only elements no earlier slice wrote.)
+        bindElements(0, in, first, count);
+        bindElements(2, out, first, count);
+        dispatch(program(kScan), p, count, 0, kModeAddBase | (inclusive ? kModeInclusive : 0), 0, 0, p.groups);
+    }
 }
 
 void GpuPrimitives::exclusiveScan(const gl::Buffer& in, gl::Buffer& out, uint32_t n) {
@@ -279,18 +307,33 @@ void GpuPrimitives::inclusiveScan(const gl::Buffer& in, gl::Buffer& out, uint32_
     glMemoryBarrier(GL_ALL_BARRIER_BITS);
 }
 
-GpuPrimitives::Plan GpuPrimitives::countAndScan(const gl::Buffer& keys, const gl::Buffer* flags, uint32_t n, int pred,
-                                                uint32_t bit) {
-    const Plan p = plan(n);
-    ensure(partials_, partialsBytes_, partialsFor(p));
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, keys.handle());
-    if (flags != nullptr) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 5, flags->handle());
+void GpuPrimitives::countAndScan(const Plan& p, const gl::Buffer& keys, const gl::Buffer* flags, uint32_t first,
+                                 uint32_t n, int pred, uint32_t bit, bool carry) {
+    bindElements(0, keys, first, n);
+    if (flags != nullptr) bindElements(5, *flags, first, n);
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, partials_.handle());
     dispatch(program(kReduce, pred), p, n, bit, 0, 0, 0, p.groups);
     const Plan one{1, divUp(p.groups, wg_ * items_)};
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, partials_.handle());
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, partials_.handle());
-    dispatch(program(kScan), one, p.groups, 0, kModeWriteTotal, p.groups, 0, 1);
+    dispatch(program(kScan), one, p.groups, 0, kModeWriteTotal | (carry ? kModeCarry : 0), p.groups, 0, 1);
+}
+
+GpuPrimitives::Plan GpuPrimitives::compactSlices(const gl::Buffer& in, gl::Buffer& out, uint32_t n,
+                                                 const gl::Buffer* flags) {
+    const int pred = flags != nullptr ? kPredFlags : kPredNonZero;
+    const uint32_t step = sliceFor(n);
+    const Plan p = plan(step);
+    ensure(partials_, partialsBytes_, partialsFor(p));
+    for (uint32_t first = 0; first < n; first += step) {
+        const uint32_t count = std::min(step, n - first);
+        countAndScan(p, in, flags, first, count, pred, 0, first > 0);
+        // Step 3: chunk g's kept elements go to partials_[g], which counts from the input's start.
+        bindElements(0, in, first, count);
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, out.handle());
+        if (flags != nullptr) bindElements(5, *flags, first, count);
+        dispatch(program(kSplit, pred), p, count, 0, 0, p.groups, 0, p.groups);
+    }
     return p;
 }
 
@@ -311,13 +354,7 @@ void GpuPrimitives::compact(const gl::Buffer& in, gl::Buffer& out, uint32_t n, c
     if (!checkSize(in, n, "input", "compact") || !checkSize(out, n, "output", "compact") ||
         (flags != nullptr && !checkSize(*flags, n, "flags", "compact")))
         return;
-    const int pred = flags != nullptr ? kPredFlags : kPredNonZero;
-    const Plan p = countAndScan(in, flags, n, pred, 0);
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, in.handle());
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, out.handle());
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, partials_.handle());
-    if (flags != nullptr) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 5, flags->handle());
-    dispatch(program(kSplit, pred), p, n, 0, 0, p.groups, 0, p.groups);
+    const Plan p = compactSlices(in, out, n, flags);
     glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
     glCopyNamedBufferSubData(partials_.handle(), countOut.handle(), GLintptr(p.groups) * GLintptr(kElementBytes),
                              GLintptr(countOffset), kElementBytes);
@@ -329,13 +366,7 @@ uint32_t GpuPrimitives::compact(const gl::Buffer& in, gl::Buffer& out, uint32_t 
     if (!checkSize(in, n, "input", "compact") || !checkSize(out, n, "output", "compact") ||
         (flags != nullptr && !checkSize(*flags, n, "flags", "compact")))
         return 0;
-    const int pred = flags != nullptr ? kPredFlags : kPredNonZero;
-    const Plan p = countAndScan(in, flags, n, pred, 0);
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, in.handle());
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, out.handle());
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, partials_.handle());
-    if (flags != nullptr) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 5, flags->handle());
-    dispatch(program(kSplit, pred), p, n, 0, 0, p.groups, 0, p.groups);
+    const Plan p = compactSlices(in, out, n, flags);
     return readPartial(p.groups);
 }
 
@@ -356,7 +387,10 @@ uint32_t GpuPrimitives::split(const gl::Buffer& keys, const gl::Buffer* values, 
         return 0;
     }
     const int pred = predicate.flags != nullptr ? kPredFlags : kPredBitClear;
-    const Plan p = countAndScan(keys, predicate.flags, n, pred, predicate.bit);
+    // One slice: the invalid elements' offsets need the whole input's valid count.
+    const Plan p = plan(n);
+    ensure(partials_, partialsBytes_, partialsFor(p));
+    countAndScan(p, keys, predicate.flags, 0, n, pred, predicate.bit, false);
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, keys.handle());
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, outKeys.handle());
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, partials_.handle());
@@ -423,7 +457,9 @@ uint32_t GpuPrimitives::reduceByKey(const gl::Buffer& keys, const gl::Buffer& va
         return 0;
     const int segOp = op == ReduceOp::Sum ? 0 : op == ReduceOp::Min ? 1 : 2;
     // Steps 1-2: segment heads per chunk, scanned: chunk g's first segment index.
-    const Plan p = countAndScan(keys, nullptr, n, kPredHead, 0);
+    const Plan p = plan(n);
+    ensure(partials_, partialsBytes_, partialsFor(p));
+    countAndScan(p, keys, nullptr, 0, n, kPredHead, 0, false);
     // Step 3: reduce each chunk; leads at partials_[P + 1 + g].
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, keys.handle());
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, values.handle());

@@ -39,6 +39,11 @@ struct PrimitivesOptions {
     uint32_t radixBitsPerPass = 8;
     // Take the shared-memory workgroup scan even where subgroup arithmetic exists (tests both paths).
     bool forceSharedMemory = false;
+    // Scan and compaction walk inputs longer than this in consecutive slices of this many elements
+    // (rounded down to whole tiles), the three steps once per slice with the running total carried in
+    // the O(P) partials: P chunks of one slice lie close together in memory instead of spread over the
+    // whole input. 0: one slice.
+    uint32_t sliceElements = 0;
 };
 
 enum class ReduceOp { Sum, Min, Max };
@@ -107,6 +112,8 @@ public:
     bool usesSubgroups() const { return useSubgroups_; }
     uint32_t itemsPerThread() const { return items_; }
     uint32_t maxWorkgroups() const { return maxGroups_; }
+    // Elements per slice of scan and compaction (a whole number of tiles), 0 for one slice.
+    uint32_t sliceElements() const { return slice_; }
     // "tile 256x16, P <= 1056, subgroup arithmetic (32 wide), radix 8 bits/pass"
     std::string description() const;
 
@@ -127,15 +134,22 @@ private:
                   uint32_t totalIndex, uint32_t digitBits, uint32_t groups);
     // Scan of n u32 in `in` into `out` (may be the same buffer: the in-place scan of radix counts).
     void scan(const gl::Buffer& in, gl::Buffer& out, uint32_t n, bool inclusive);
-    // Steps 1-2 of compaction/split/segment count: per-chunk counts of `pred`, scanned in place in
-    // partials_, total at partials_[P].
-    Plan countAndScan(const gl::Buffer& keys, const gl::Buffer* flags, uint32_t n, int pred, uint32_t bit);
+    // Steps 1-2 of compaction/split/segment count over elements [first, first + n) of keys (and flags):
+    // per-chunk counts of `pred`, scanned in place in partials_, total at partials_[P]. With `carry` the
+    // scan starts from the total already at partials_[P] (the slices before).
+    void countAndScan(const Plan& p, const gl::Buffer& keys, const gl::Buffer* flags, uint32_t first, uint32_t n,
+                      int pred, uint32_t bit, bool carry);
+    // Steps 1-3 of compaction, slice by slice; the count ends at partials_[P] of the plan returned.
+    Plan compactSlices(const gl::Buffer& in, gl::Buffer& out, uint32_t n, const gl::Buffer* flags);
+    // Elements per slice for an input of n: n itself when not slicing.
+    uint32_t sliceFor(uint32_t n) const { return slice_ != 0 && n > slice_ ? slice_ : n; }
     uint32_t readPartial(uint32_t index);
 
     uint32_t wg_ = 256;
     uint32_t items_ = 16;
     uint32_t maxGroups_ = 1024;
     uint32_t radixBits_ = 8;
+    uint32_t slice_ = 0;
     uint32_t subgroupSize_ = 0;
     bool useSubgroups_ = false;
     uint32_t maxElements_ = 0;

@@ -79,13 +79,14 @@ layout(location = 0) uniform uint uN;           // element count
 layout(location = 1) uniform uint uChunkTiles;  // tiles per workgroup (chunk length / TILE)
 layout(location = 2) uniform uint uShift;       // bit of PRED_BIT_CLEAR, or lowest bit of the radix digit
 layout(location = 3) uniform uint uNumGroups;   // P
-layout(location = 4) uniform uint uMode;        // KERNEL_SCAN: bit 0 inclusive, bit 1 add partials[g], bit 2 write total
+layout(location = 4) uniform uint uMode;        // KERNEL_SCAN: bit 0 inclusive, bit 1 add partials[g], bit 2 write total, bit 3 start from the total
 layout(location = 5) uniform uint uTotalIndex;  // where the grand total / valid count lives in partials[]
 layout(location = 6) uniform uint uDigitBits;   // radix: bits of this pass's digit (1..8)
 
 const uint MODE_INCLUSIVE = 1u;
 const uint MODE_ADD_BASE = 2u;
 const uint MODE_WRITE_TOTAL = 4u;
+const uint MODE_CARRY = 8u;  // start from partials[uTotalIndex]: the total of the slices scanned before
 
 // ---------------------------------------------------------------------------------------------------
 // Workgroup-wide exclusive scan of one uint per thread. Subgroup arithmetic where the context has
@@ -241,7 +242,10 @@ void main() {
 #elif KERNEL == KERNEL_SCAN
 // Steps 2 and 3 of the scan: chunk g is scanned tile by tile, carrying the running sum; partials[g]
 // (the scanned chunk totals) is the chunk's start. With P = 1 and the partials buffer bound as input
-// and output this is step 2 itself: each thread reads its items before it overwrites them.
+// and output this is step 2 itself: each thread reads its items before it overwrites them. With
+// MODE_CARRY step 2 starts from the total it wrote for the slice before, so step 3's chunk starts, and
+// the new total, count from the start of the whole input (every thread reads it before the loop's
+// barriers, thread 0 overwrites it after them).
 // The scanned tile goes out through shared memory, consecutive threads on consecutive words: each
 // thread's own ITEMS words are 16 words apart from its neighbour's, and stores in that pattern ran at
 // two thirds of a coalesced copy's bandwidth on an H100 (gl45_bandwidth_bench, "blocked" copy), while
@@ -253,7 +257,7 @@ void main() {
     uint t = gl_LocalInvocationID.x;
     uint t0 = g * uChunkTiles;
     uint t1 = min(t0 + uChunkTiles, numTiles());
-    uint running = (uMode & MODE_ADD_BASE) != 0u ? partials[g] : 0u;
+    uint running = (uMode & MODE_ADD_BASE) != 0u ? partials[g] : (uMode & MODE_CARRY) != 0u ? partials[uTotalIndex] : 0u;
     bool inclusive = (uMode & MODE_INCLUSIVE) != 0u;
     for (uint tile = t0; tile < t1; ++tile) {
         uint k[ITEMS];
