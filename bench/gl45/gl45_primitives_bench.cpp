@@ -86,6 +86,9 @@ Args parse(int argc, char** argv) {
                    "slice, the library's default)")
         ->check(CLI::Range(0, 31))
         ->capture_default_str();
+    app.add_flag("--fold", a.options.foldChunkScan,
+                 "scan and compaction: each workgroup of step 3 adds up the chunk counts before its own, no step 2 "
+                 "dispatch (PrimitivesOptions::foldChunkScan)");
     app.add_flag("--shared", a.options.forceSharedMemory, "shared-memory workgroup scans even where subgroup arithmetic exists");
     app.add_flag("--verify", a.verify, "check every result against the CPU (slow for large inputs)");
     app.add_flag("--direct-upload", a.directUpload,

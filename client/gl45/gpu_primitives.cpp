@@ -30,6 +30,7 @@ constexpr uint32_t kModeInclusive = 1;
 constexpr uint32_t kModeAddBase = 2;
 constexpr uint32_t kModeWriteTotal = 4;
 constexpr uint32_t kModeCarry = 8;
+constexpr uint32_t kModeSumBase = 16;
 
 // The shader's element is a tightly packed u32 (std430 uint[] has a 4-byte stride) and its vector loads
 // are uvec4: buffers are read from offset 0, so the 16-byte alignment holds.
@@ -127,6 +128,7 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
         return nullptr;
     }
     p->radixBits_ = options.radixBitsPerPass;
+    p->foldChunkScan_ = options.foldChunkScan;
     // Slices are whole tiles, so a slice's first element keeps the 16-byte alignment of the vector loads;
     // the binding offset must also meet the SSBO offset alignment (16 to 256 bytes on common drivers).
     if (options.sliceElements != 0) {
@@ -187,11 +189,12 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
 GpuPrimitives::~GpuPrimitives() = default;
 
 std::string GpuPrimitives::description() const {
-    return fmt::format("tile {}x{}, P <= {}, {}, radix {} bits/pass, {}, max {} elements", wg_, items_, maxGroups_,
+    return fmt::format("tile {}x{}, P <= {}, {}, radix {} bits/pass, {}, {}, max {} elements", wg_, items_,
+                       maxGroups_,
                        useSubgroups_ ? fmt::format("subgroup arithmetic ({} wide)", subgroupSize_)
                                      : std::string("shared-memory scan"),
                        radixBits_, slice_ != 0 ? fmt::format("slices of {} elements", slice_) : "one slice",
-                       maxElements_);
+                       foldChunkScan_ ? "step 2 folded into step 3" : "three steps", maxElements_);
 }
 
 const gl::Program& GpuPrimitives::program(int kernel, int pred, bool values, bool writeInvalid, int segOp) {
@@ -254,7 +257,7 @@ bool GpuPrimitives::checkSize(const gl::Buffer& buffer, uint32_t n, const char* 
 }
 
 void GpuPrimitives::dispatch(const gl::Program& prog, const Plan& p, uint32_t n, uint32_t shift, uint32_t mode,
-                             uint32_t totalIndex, uint32_t digitBits, uint32_t groups) {
+                             uint32_t totalIndex, uint32_t digitBits, uint32_t groups, uint32_t carryIndex) {
     const GLuint h = prog.handle();
     glUseProgram(h);
     glProgramUniform1ui(h, 0, n);
@@ -264,6 +267,7 @@ void GpuPrimitives::dispatch(const gl::Program& prog, const Plan& p, uint32_t n,
     glProgramUniform1ui(h, 4, mode);
     glProgramUniform1ui(h, 5, totalIndex);
     glProgramUniform1ui(h, 6, digitBits);
+    glProgramUniform1ui(h, 7, carryIndex);
     glDispatchCompute(groups, 1, 1);
     // Every pass reads what the one before wrote, as SSBO.
     glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
@@ -271,25 +275,36 @@ void GpuPrimitives::dispatch(const gl::Program& prog, const Plan& p, uint32_t n,
 
 void GpuPrimitives::scan(const gl::Buffer& in, gl::Buffer& out, uint32_t n, bool inclusive) {
     const uint32_t step = sliceFor(n);
+    const uint32_t slices = divUp(n, step);
     const Plan p = plan(step);
     ensure(partials_, partialsBytes_, partialsFor(p));
     const Plan one{1, divUp(p.groups, wg_ * items_)};
+    const uint32_t inclusiveBit = inclusive ? kModeInclusive : 0;
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, partials_.handle());
-    for (uint32_t first = 0; first < n; first += step) {
-        const uint32_t count = std::min(step, n - first);
+    for (uint32_t s = 0; s < slices; ++s) {
+        const uint32_t first = s * step, count = std::min(step, n - first);
         // Step 1: chunk sums.
         bindElements(0, in, first, count);
         dispatch(program(kReduce, kPredNone), p, count, 0, 0, 0, 0, p.groups);
+        // (In place, as the radix counts are, stays correct: a slice's step 1 reads only elements no
+        // earlier slice wrote.)
+        if (foldChunkScan_) {
+            // Steps 2-3: each chunk scanned from the sum of the chunks before it and the slices before.
+            bindElements(2, out, first, count);
+            const uint32_t carry = s > 0 ? kModeCarry : 0;
+            dispatch(program(kScan), p, count, 0, kModeSumBase | kModeWriteTotal | carry | inclusiveBit,
+                     totalSlot(p, s, slices), 0, p.groups, s > 0 ? totalSlot(p, s - 1, slices) : 0);
+            continue;
+        }
         // Step 2: one workgroup scans the P sums in place, from the slices' total so far; the new total
         // lands at partials_[P].
         glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, partials_.handle());
         glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, partials_.handle());
-        dispatch(program(kScan), one, p.groups, 0, kModeWriteTotal | (first > 0 ? kModeCarry : 0), p.groups, 0, 1);
-        // Step 3: each chunk scanned from its offset. (In place, as the radix counts are, stays correct:
-        // a slice's step 1 reads only elements no earlier slice wrote.)
+        dispatch(program(kScan), one, p.groups, 0, kModeWriteTotal | (s > 0 ? kModeCarry : 0), p.groups, 0, 1, p.groups);
+        // Step 3: each chunk scanned from its offset.
         bindElements(0, in, first, count);
         bindElements(2, out, first, count);
-        dispatch(program(kScan), p, count, 0, kModeAddBase | (inclusive ? kModeInclusive : 0), 0, 0, p.groups);
+        dispatch(program(kScan), p, count, 0, kModeAddBase | inclusiveBit, 0, 0, p.groups);
     }
 }
 
@@ -316,23 +331,36 @@ void GpuPrimitives::countAndScan(const Plan& p, const gl::Buffer& keys, const gl
     const Plan one{1, divUp(p.groups, wg_ * items_)};
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, partials_.handle());
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, partials_.handle());
-    dispatch(program(kScan), one, p.groups, 0, kModeWriteTotal | (carry ? kModeCarry : 0), p.groups, 0, 1);
+    dispatch(program(kScan), one, p.groups, 0, kModeWriteTotal | (carry ? kModeCarry : 0), p.groups, 0, 1, p.groups);
 }
 
 GpuPrimitives::Plan GpuPrimitives::compactSlices(const gl::Buffer& in, gl::Buffer& out, uint32_t n,
                                                  const gl::Buffer* flags) {
     const int pred = flags != nullptr ? kPredFlags : kPredNonZero;
     const uint32_t step = sliceFor(n);
+    const uint32_t slices = divUp(n, step);
     const Plan p = plan(step);
     ensure(partials_, partialsBytes_, partialsFor(p));
-    for (uint32_t first = 0; first < n; first += step) {
-        const uint32_t count = std::min(step, n - first);
-        countAndScan(p, in, flags, first, count, pred, 0, first > 0);
-        // Step 3: chunk g's kept elements go to partials_[g], which counts from the input's start.
+    for (uint32_t s = 0; s < slices; ++s) {
+        const uint32_t first = s * step, count = std::min(step, n - first);
+        uint32_t mode = 0, total = p.groups, carry = 0;
+        if (foldChunkScan_) {
+            // Step 1 alone; step 3 adds up the counts before each chunk and the slices' running total.
+            bindElements(0, in, first, count);
+            if (flags != nullptr) bindElements(5, *flags, first, count);
+            glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, partials_.handle());
+            dispatch(program(kReduce, pred), p, count, 0, 0, 0, 0, p.groups);
+            mode = kModeSumBase | kModeWriteTotal | (s > 0 ? kModeCarry : 0);
+            total = totalSlot(p, s, slices);
+            carry = s > 0 ? totalSlot(p, s - 1, slices) : 0;
+        } else {
+            countAndScan(p, in, flags, first, count, pred, 0, s > 0);
+        }
+        // Step 3: chunk g's kept elements go to its start, which counts from the input's start.
         bindElements(0, in, first, count);
         glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, out.handle());
         if (flags != nullptr) bindElements(5, *flags, first, count);
-        dispatch(program(kSplit, pred), p, count, 0, 0, p.groups, 0, p.groups);
+        dispatch(program(kSplit, pred), p, count, 0, mode, total, 0, p.groups, carry);
     }
     return p;
 }

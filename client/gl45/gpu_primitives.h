@@ -44,6 +44,11 @@ struct PrimitivesOptions {
     // the O(P) partials: P chunks of one slice lie close together in memory instead of spread over the
     // whole input. 0: one slice.
     uint32_t sliceElements = 0;
+    // Scan and compaction fold step 2 into step 3: each workgroup adds up the chunk counts before its own
+    // (at most P words) instead of one workgroup scanning them in a dispatch of its own, so a slice takes
+    // two dispatches instead of three (the radix sort's scan of its digit counts included). The split and
+    // reduceByKey keep three: the split's rejected elements start after the whole input's kept count.
+    bool foldChunkScan = false;
 };
 
 enum class ReduceOp { Sum, Min, Max };
@@ -114,6 +119,7 @@ public:
     uint32_t maxWorkgroups() const { return maxGroups_; }
     // Elements per slice of scan and compaction (a whole number of tiles), 0 for one slice.
     uint32_t sliceElements() const { return slice_; }
+    bool foldsChunkScan() const { return foldChunkScan_; }
     // "tile 256x16, P <= 1056, subgroup arithmetic (32 wide), radix 8 bits/pass"
     std::string description() const;
 
@@ -131,7 +137,10 @@ private:
     void ensure(gl::Buffer& buffer, size_t& capacity, size_t bytes);
     bool checkSize(const gl::Buffer& buffer, uint32_t n, const char* what, const char* call) const;
     void dispatch(const gl::Program& program, const Plan& plan, uint32_t n, uint32_t shift, uint32_t mode,
-                  uint32_t totalIndex, uint32_t digitBits, uint32_t groups);
+                  uint32_t totalIndex, uint32_t digitBits, uint32_t groups, uint32_t carryIndex = 0);
+    // With foldChunkScan: where slice s of `slices` writes its running total (its carry for the next),
+    // alternating between partials_[P + 1] and partials_[P] so that the last slice's lands at P.
+    static uint32_t totalSlot(const Plan& p, uint32_t s, uint32_t slices) { return p.groups + ((slices - 1 - s) & 1u); }
     // Scan of n u32 in `in` into `out` (may be the same buffer: the in-place scan of radix counts).
     void scan(const gl::Buffer& in, gl::Buffer& out, uint32_t n, bool inclusive);
     // Steps 1-2 of compaction/split/segment count over elements [first, first + n) of keys (and flags):
@@ -150,6 +159,7 @@ private:
     uint32_t maxGroups_ = 1024;
     uint32_t radixBits_ = 8;
     uint32_t slice_ = 0;
+    bool foldChunkScan_ = false;
     uint32_t subgroupSize_ = 0;
     bool useSubgroups_ = false;
     uint32_t maxElements_ = 0;

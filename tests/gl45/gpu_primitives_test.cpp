@@ -66,18 +66,20 @@ struct Config {
     bool forceSharedMemory;
     uint32_t radixBits;
     uint32_t sliceElements = 0;  // scan and compaction in slices (rounded down to whole tiles; 0: one slice)
+    bool foldChunkScan = false;  // step 2 folded into step 3
 };
 
 std::string configName(const testing::TestParamInfo<Config>& info) {
     return "P" + (info.param.maxWorkgroups == 0 ? std::string("auto") : std::to_string(info.param.maxWorkgroups)) +
            (info.param.forceSharedMemory ? "_shared" : "_default") + "_radix" + std::to_string(info.param.radixBits) +
-           (info.param.sliceElements != 0 ? "_slice" + std::to_string(info.param.sliceElements) : std::string());
+           (info.param.sliceElements != 0 ? "_slice" + std::to_string(info.param.sliceElements) : std::string()) +
+           (info.param.foldChunkScan ? "_fold" : "");
 }
 
 // Without it GoogleTest prints the struct's bytes, padding included: test names that change between runs.
 void PrintTo(const Config& c, std::ostream* os) {
     *os << "P=" << c.maxWorkgroups << (c.forceSharedMemory ? " shared" : " default") << " radix" << c.radixBits
-        << " slice " << c.sliceElements;
+        << " slice " << c.sliceElements << (c.foldChunkScan ? " fold" : "");
 }
 
 class Primitives : public testing::TestWithParam<Config> {
@@ -90,6 +92,7 @@ protected:
         options.forceSharedMemory = GetParam().forceSharedMemory;
         options.radixBitsPerPass = GetParam().radixBits;
         options.sliceElements = GetParam().sliceElements;
+        options.foldChunkScan = GetParam().foldChunkScan;
         std::string error;
         prims_ = GpuPrimitives::create(error, options);
         ASSERT_TRUE(prims_) << error;
@@ -339,7 +342,10 @@ INSTANTIATE_TEST_SUITE_P(Gl45, Primitives,
                                          Config{3, true, 4},
                                          // 9 tiles of 2048 a slice (4 of 4096 where ITEMS is 16), 3 chunks of
                                          // 3 tiles: the edge sizes take up to 6 slices, carries between them.
-                                         Config{3, false, 8, 20000}),
+                                         Config{3, false, 8, 20000},
+                                         // Step 2 folded: with slices and carries on the shared-memory
+                                         // scan, and in one slice with P from the GPU.
+                                         Config{3, true, 8, 20000, true}, Config{0, false, 8, 0, true}),
                          configName);
 
 // 2^26 elements: beyond llvmpipe's 128 MiB SSBO limit (2^25 u32), so disabled here; on the GPU machine:

@@ -79,14 +79,18 @@ layout(location = 0) uniform uint uN;           // element count
 layout(location = 1) uniform uint uChunkTiles;  // tiles per workgroup (chunk length / TILE)
 layout(location = 2) uniform uint uShift;       // bit of PRED_BIT_CLEAR, or lowest bit of the radix digit
 layout(location = 3) uniform uint uNumGroups;   // P
-layout(location = 4) uniform uint uMode;        // KERNEL_SCAN: bit 0 inclusive, bit 1 add partials[g], bit 2 write total, bit 3 start from the total
+layout(location = 4) uniform uint uMode;        // KERNEL_SCAN: bit 0 inclusive, bit 1 add partials[g], bit 2 write total, bit 3 start from the carry, bit 4 sum the starts (also KERNEL_SPLIT)
 layout(location = 5) uniform uint uTotalIndex;  // where the grand total / valid count lives in partials[]
 layout(location = 6) uniform uint uDigitBits;   // radix: bits of this pass's digit (1..8)
+layout(location = 7) uniform uint uCarryIndex;  // MODE_CARRY: where the total of the slices before lives in partials[]
 
 const uint MODE_INCLUSIVE = 1u;
 const uint MODE_ADD_BASE = 2u;
 const uint MODE_WRITE_TOTAL = 4u;
-const uint MODE_CARRY = 8u;  // start from partials[uTotalIndex]: the total of the slices scanned before
+const uint MODE_CARRY = 8u;  // start from partials[uCarryIndex]: the total of the slices scanned before
+// Step 2 folded into step 3: chunk g's start is the sum of the chunk counts partials[0..g), which its
+// own workgroup adds up (chunkStartFromCounts), so one dispatch and one barrier fewer per slice.
+const uint MODE_SUM_BASE = 16u;
 
 // ---------------------------------------------------------------------------------------------------
 // Workgroup-wide exclusive scan of one uint per thread. Subgroup arithmetic where the context has
@@ -143,6 +147,17 @@ uint blockExclusiveScan(uint v, out uint total) {
     total = sScanB[WG / 16];
     return sScanA[t] + sScanB[t / 16u];
 #endif
+}
+
+// Chunk g's first output slot when step 2 is folded into step 3 (MODE_SUM_BASE): the counts of the
+// chunks before it, P words at most (a few KiB, from L2), plus the slices' carry. Must be reached by
+// the whole workgroup.
+uint chunkStartFromCounts(uint g) {
+    uint s = 0u;
+    for (uint h = gl_LocalInvocationID.x; h < g; h += WG) s += partials[h];
+    uint sum;
+    blockExclusiveScan(s, sum);
+    return sum + ((uMode & MODE_CARRY) != 0u ? partials[uCarryIndex] : 0u);
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -257,7 +272,10 @@ void main() {
     uint t = gl_LocalInvocationID.x;
     uint t0 = g * uChunkTiles;
     uint t1 = min(t0 + uChunkTiles, numTiles());
-    uint running = (uMode & MODE_ADD_BASE) != 0u ? partials[g] : (uMode & MODE_CARRY) != 0u ? partials[uTotalIndex] : 0u;
+    uint running = (uMode & MODE_SUM_BASE) != 0u ? chunkStartFromCounts(g)
+                   : (uMode & MODE_ADD_BASE) != 0u ? partials[g]
+                   : (uMode & MODE_CARRY) != 0u    ? partials[uCarryIndex]
+                                                   : 0u;
     bool inclusive = (uMode & MODE_INCLUSIVE) != 0u;
     for (uint tile = t0; tile < t1; ++tile) {
         uint k[ITEMS];
@@ -299,9 +317,12 @@ void main() {
     uint t = gl_LocalInvocationID.x;
     uint t0 = g * uChunkTiles;
     uint t1 = min(t0 + uChunkTiles, numTiles());
-    uint validBefore = partials[g];
+    uint validBefore = (uMode & MODE_SUM_BASE) != 0u ? chunkStartFromCounts(g) : partials[g];
+#if SPLIT_WRITE_INVALID
+    // The split runs in one slice, steps 1-3 apart: validBefore counts from this input's start.
     uint invalidBefore = min(t0 * TILE, uN) - validBefore;
     uint totalValid = partials[uTotalIndex];
+#endif
     for (uint tile = t0; tile < t1; ++tile) {
         uint first = tile * TILE;
         uint k[ITEMS];
@@ -357,15 +378,24 @@ void main() {
         uint outCount = tileValid;
 #endif
         for (uint q = t; q < outCount; q += WG) {
+#if SPLIT_WRITE_INVALID
             uint dst = q < tileValid ? validBefore + q : totalValid + invalidBefore + (q - tileValid);
+#else
+            uint dst = validBefore + q;
+#endif
             outKeys[dst] = sStageK[q];
 #if HAS_VALUES
             outVals[dst] = sStageV[q];
 #endif
         }
         validBefore += tileValid;
+#if SPLIT_WRITE_INVALID
         invalidBefore += tileCount - tileValid;
+#endif
     }
+    // Folded compaction: the last chunk ends at the total kept so far.
+    if ((uMode & MODE_WRITE_TOTAL) != 0u && g == uNumGroups - 1u && gl_LocalInvocationID.x == 0u)
+        partials[uTotalIndex] = validBefore;
 }
 
 // ===================================================================================================
