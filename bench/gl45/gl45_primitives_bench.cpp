@@ -11,6 +11,7 @@
 //   gl45_primitives_bench --min-log2 24 --max-log2 28 --ops compact,sort --reserve-first --descending --storage none
 //   gl45_primitives_bench --min-log2 24 --max-log2 25 --ops compact --hold-mib 4096
 //   gl45_primitives_bench --min-log2 24 --max-log2 28 --ops compact,sort --lean
+//   gl45_primitives_bench --min-log2 24 --max-log2 28 --ops compact,scan,sort --gpu-input
 //                                                 # how the large buffers come to be (the step past 2^25);
 //                                                 # with GL_NVX_gpu_memory_info each row adds free video
 //                                                 # memory and the driver's evictions so far
@@ -19,13 +20,13 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
 
+#include "client/gl/shader.h"
 #include "client/gl45/gl45_context.h"
 #include "client/gl45/gpu_primitives.h"
 #include "bench/gl45/gpu_timing.h"
@@ -57,6 +58,7 @@ struct Args {
     bool lean = false;
     std::string storage = "dynamic";
     int sliceLog2 = 0;
+    bool gpuInput = false;
 };
 
 // Flags through CLI11, as every other tool of the project: a bad value names the flag, --help lists them.
@@ -86,14 +88,17 @@ Args parse(int argc, char** argv) {
                    "slice, the library's default)")
         ->check(CLI::Range(0, 31))
         ->capture_default_str();
-    app.add_flag("--fold", a.options.foldChunkScan,
+    app.add_flag("--fold,!--three-steps", a.options.foldChunkScan,
                  "scan and compaction: each workgroup of step 3 adds up the chunk counts before its own, no step 2 "
-                 "dispatch (PrimitivesOptions::foldChunkScan)");
+                 "dispatch (PrimitivesOptions::foldChunkScan, the default), or the three steps apart");
     app.add_flag("--shared", a.options.forceSharedMemory, "shared-memory workgroup scans even where subgroup arithmetic exists");
     app.add_flag("--verify", a.verify, "check every result against the CPU (slow for large inputs)");
     app.add_flag("--direct-upload", a.directUpload,
                  "upload inputs with glBufferSubData straight into the buffers the primitives read (default: into a "
                  "staging buffer, then a GPU copy, so that the driver keeps the working buffers where it put them)");
+    app.add_flag("--gpu-input", a.gpuInput,
+                 "inputs written on the GPU by a fill shader (the same values as the CPU's, which only verifies): "
+                 "no CPU upload at all");
     app.add_flag("--reserve-first", a.reserveFirst,
                  "allocate every large buffer, the sort's temporaries included, before any upload or kernel runs "
                  "(default: the sort's temporaries grow at its first call of each size)");
@@ -110,6 +115,7 @@ Args parse(int argc, char** argv) {
         ->capture_default_str();
     try {
         app.parse(argc, argv);
+        if (a.gpuInput && a.directUpload) throw CLI::ValidationError("--gpu-input", "uploads nothing: not with --direct-upload");
         if (a.lean && a.directUpload) throw CLI::ValidationError("--lean", "stages its uploads: not with --direct-upload");
         if (a.storage == "none" && a.directUpload) throw CLI::ValidationError("--storage none", "needs the staged upload, not --direct-upload");
         if (a.maxLog2 != 0 && a.maxLog2 < a.minLog2) throw CLI::ValidationError("--max-log2", "below --min-log2");
@@ -132,6 +138,49 @@ Buffer makeBuffer(size_t elements, bool cpuWritable = true) {
     glNamedBufferStorage(name, GLsizeiptr(std::max<size_t>(elements * 4, 4)), nullptr, 0);
     return Buffer(name);
 }
+
+// The inputs, a hash of the element index (Wellons' lowbias32) so that the GPU can write the same values
+// as the CPU without an upload (--gpu-input): what the rows read, 50 % kept for compaction, bytes for
+// the scan (no overflow before 2^24 elements a byte), full keys for the sort.
+enum class Input : uint32_t { Compact = 0, Scan = 1, Sort = 2 };
+
+uint32_t hash32(uint32_t x) {
+    x ^= x >> 16;
+    x *= 0x7feb352dU;
+    x ^= x >> 15;
+    x *= 0x846ca68bU;
+    x ^= x >> 16;
+    return x;
+}
+
+uint32_t inputValue(uint32_t i, uint32_t seed, Input kind) {
+    const uint32_t h = hash32(i ^ (seed * 0x9e3779b9U));
+    switch (kind) {
+        case Input::Compact: return (h & 1U) != 0 ? (hash32(h) | 1U) : 0U;
+        case Input::Scan: return h & 0xffU;
+        case Input::Sort: return h;
+    }
+    return 0;
+}
+
+// The GPU twin of inputValue.
+constexpr const char* kFillShader = R"(#version 450
+layout(local_size_x = 256) in;
+layout(std430, binding = 0) writeonly buffer Out { uint data[]; };
+layout(location = 0) uniform uint uN;
+layout(location = 1) uniform uint uSeed;
+layout(location = 2) uniform uint uKind;
+uint hash32(uint x) {
+    x ^= x >> 16; x *= 0x7feb352du; x ^= x >> 15; x *= 0x846ca68bu; x ^= x >> 16;
+    return x;
+}
+void main() {
+    for (uint i = gl_GlobalInvocationID.x; i < uN; i += gl_NumWorkGroups.x * 256u) {
+        uint h = hash32(i ^ (uSeed * 0x9e3779b9u));
+        data[i] = uKind == 0u ? ((h & 1u) != 0u ? (hash32(h) | 1u) : 0u) : uKind == 1u ? (h & 0xffu) : h;
+    }
+}
+)";
 
 void row(const char* op, size_t n, double ms, double bytes, size_t temp) {
     std::printf("%-14s 2^%-3d %11zu %10.4f %9.2f %9.1f %14zu", op, int(std::lround(std::log2(double(n)))), n, ms,
@@ -194,10 +243,27 @@ int main(int argc, char** argv) {
     const bool dynamic = args.storage == "dynamic";
     Buffer a = makeBuffer(maxN, dynamic);
     Buffer b = outOfPlace ? makeBuffer(maxN, dynamic) : Buffer();
-    Buffer pristine = sorts && !args.lean ? makeBuffer(maxN, dynamic) : Buffer();
-    Buffer staging = args.directUpload || args.lean ? Buffer() : makeBuffer(maxN);
+    Buffer pristine = sorts && !args.lean && !args.gpuInput ? makeBuffer(maxN, dynamic) : Buffer();
+    Buffer staging = args.directUpload || args.lean || args.gpuInput ? Buffer() : makeBuffer(maxN);
     // Inputs reach the GPU through `staging` and a device copy: NVIDIA's driver may move a buffer that
     // takes large CPU uploads to system memory, or shadow it, which the timed kernels then pay for.
+    lw::gl::Program fill;
+    if (args.gpuInput) {
+        fill = lw::gl::compileComputeProgram(kFillShader, "gl45_primitives_bench fill", error);
+        if (!fill) {
+            std::fprintf(stderr, "gl45_primitives_bench: the fill shader: %s\n", error.c_str());
+            return 1;
+        }
+    }
+    auto fillOnGpu = [&](const Buffer& to, size_t n, uint32_t seed, Input kind) {
+        glUseProgram(fill.handle());
+        glProgramUniform1ui(fill.handle(), 0, uint32_t(n));
+        glProgramUniform1ui(fill.handle(), 1, seed);
+        glProgramUniform1ui(fill.handle(), 2, uint32_t(kind));
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, to.handle());
+        glDispatchCompute(GLuint(std::min<size_t>((n + 255) / 256, 65535)), 1, 1);
+        glMemoryBarrier(GL_ALL_BARRIER_BITS);
+    };
     auto upload = [&](const Buffer& to, const std::vector<uint32_t>& host) {
         const auto bytes = GLsizeiptr(host.size() * 4);
         if (args.directUpload) {
@@ -214,6 +280,14 @@ int main(int argc, char** argv) {
         glNamedBufferSubData(staging.handle(), 0, bytes, host.data());
         glCopyNamedBufferSubData(staging.handle(), to.handle(), 0, 0, bytes);
     };
+    // The row's input on the CPU (to verify, and for the kept count), and in `to` on the GPU.
+    auto makeInput = [&](const Buffer& to, size_t n, uint32_t seed, Input kind) {
+        std::vector<uint32_t> host(n);
+        for (size_t i = 0; i < n; ++i) host[i] = inputValue(uint32_t(i), seed, kind);
+        if (args.gpuInput) fillOnGpu(to, n, seed, kind);
+        else upload(to, host);
+        return host;
+    };
     Buffer values = wants(args, "sortkv") ? makeBuffer(maxN, dynamic) : Buffer();
     Buffer count = makeBuffer(4);
     Buffer held;
@@ -229,7 +303,6 @@ int main(int argc, char** argv) {
             prims->reserve(wants(args, "sortkv") ? lw::gl45::GpuPrimitives::Op::RadixSortWithValues : lw::gl45::GpuPrimitives::Op::RadixSort,
                            maxN32);
     }
-    std::mt19937 rng(1234);
 
     int failures = 0;
     for (int step = 0; step <= maxLog2 - args.minLog2; ++step) {
@@ -244,9 +317,7 @@ int main(int argc, char** argv) {
         }
         if (wants(args, "compact")) {
             // 50 % kept: zero or a nonzero key, at random.
-            std::vector<uint32_t> host(n);
-            for (auto& x : host) x = (rng() & 1u) != 0 ? (rng() | 1u) : 0u;
-            upload(a, host);
+            const std::vector<uint32_t> host = makeInput(a, n, uint32_t(k), Input::Compact);
             const size_t kept = size_t(std::count_if(host.begin(), host.end(), [](uint32_t x) { return x != 0; }));
             const double ms = lw::bench::medianGpuMs(args.runs, [] {}, [&] { prims->compact(a, b, n32, nullptr, count, 0); });
             row("compact 50%", n, ms, 4.0 * double(n + kept), prims->temporaryBytes(lw::gl45::GpuPrimitives::Op::Compact, n32));
@@ -266,9 +337,7 @@ int main(int argc, char** argv) {
             }
         }
         if (wants(args, "scan")) {
-            std::vector<uint32_t> host(n);
-            for (auto& x : host) x = rng() & 0xffu;
-            upload(a, host);
+            const std::vector<uint32_t> host = makeInput(a, n, uint32_t(k), Input::Scan);
             const double ms = lw::bench::medianGpuMs(args.runs, [] {}, [&] { prims->exclusiveScan(a, b, n32); });
             row("exclusive scan", n, ms, 8.0 * double(n), prims->temporaryBytes(lw::gl45::GpuPrimitives::Op::Scan, n32));
             if (args.verify) {
@@ -289,12 +358,13 @@ int main(int argc, char** argv) {
         for (const bool kv : {false, true}) {
             if (!wants(args, kv ? "sortkv" : "sort")) continue;
             std::vector<uint32_t> host(n);
-            for (auto& x : host) x = rng();
-            if (!args.lean) upload(pristine, host);
+            for (size_t i = 0; i < n; ++i) host[i] = inputValue(uint32_t(i), uint32_t(k), Input::Sort);
+            if (!args.lean && !args.gpuInput) upload(pristine, host);
             const double ms = lw::bench::medianGpuMs(
                 args.runs,
                 [&] {
-                    if (args.lean) upload(a, host);
+                    if (args.gpuInput) fillOnGpu(a, n, uint32_t(k), Input::Sort);
+                    else if (args.lean) upload(a, host);
                     else glCopyNamedBufferSubData(pristine.handle(), a.handle(), 0, 0, GLsizeiptr(n * 4));
                 },
                 [&] { prims->radixSort(a, kv ? &values : nullptr, n32, 32); });

@@ -48,7 +48,9 @@ struct PrimitivesOptions {
     // (at most P words) instead of one workgroup scanning them in a dispatch of its own, so a slice takes
     // two dispatches instead of three (the radix sort's scan of its digit counts included). The split and
     // reduceByKey keep three: the split's rejected elements start after the whole input's kept count.
-    bool foldChunkScan = false;
+    // On an H100 one dispatch and barrier fewer saved 0.004 ms at 2^22 (compaction 0.0320 -> 0.0285 ms)
+    // and 0.0060 ms at 2^25 (README); off: the three steps of Paper I as written.
+    bool foldChunkScan = true;
 };
 
 enum class ReduceOp { Sum, Min, Max };

@@ -66,7 +66,7 @@ struct Config {
     bool forceSharedMemory;
     uint32_t radixBits;
     uint32_t sliceElements = 0;  // scan and compaction in slices (rounded down to whole tiles; 0: one slice)
-    bool foldChunkScan = false;  // step 2 folded into step 3
+    bool foldChunkScan = false;  // step 2 folded into step 3 (the library default), else the three steps apart
 };
 
 std::string configName(const testing::TestParamInfo<Config>& info) {
