@@ -147,11 +147,9 @@ if command -v nvcc >/dev/null; then
   nvccPid=$!
 fi
 step primitives 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5
-# The step past 2^25 (README): largest first, so that the small sizes run after the large ones have
-# been held; NVIDIA's rows add free video memory and the driver's evictions so far.
-step primitives_descending 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 3 --ops compact,sort --reserve-first --descending
-# ... and holding only what the timed op touches (no staging or pristine buffers held).
-step primitives_lean 90 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 3 --ops compact,scan,sort --lean
+# Paper I's three steps as written, beside the default that folds step 2 into step 3, inputs written on
+# the GPU (no upload between rows).
+step primitives_three_steps 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5 --ops compact,scan,sort --gpu-input --three-steps
 # What GL compute streams in the primitives' own access patterns: their yardstick (the copy row runs on a
 # copy engine on NVIDIA).
 [ -x "$bin/gl45_bandwidth_bench" ] && step bandwidth 60 "$bin/gl45_bandwidth_bench" --min-log2 "${logs[1]}" --max-log2 "${logs[1]}" --runs 5 --workgroups 1056

@@ -11,9 +11,9 @@
 //   gl45_primitives_bench --min-log2 24 --max-log2 28 --ops compact,sort --reserve-first --descending --storage none
 //   gl45_primitives_bench --min-log2 24 --max-log2 25 --ops compact --hold-mib 4096
 //   gl45_primitives_bench --min-log2 24 --max-log2 28 --ops compact,sort --lean
-//   gl45_primitives_bench --min-log2 24 --max-log2 28 --ops compact,scan,sort --gpu-input
-//                                                 # how the large buffers come to be (the step past 2^25);
-//                                                 # with GL_NVX_gpu_memory_info each row adds free video
+//   gl45_primitives_bench --min-log2 24 --max-log2 28 --ops compact,scan,sort --gpu-input --three-steps
+//                                                 # how the buffers and inputs come to be; with
+//                                                 # GL_NVX_gpu_memory_info each row adds free video
 //                                                 # memory and the driver's evictions so far
 #include <algorithm>
 #include <cmath>
@@ -38,7 +38,7 @@ using lw::gl::Buffer;
 // GL_NVX_gpu_memory_info: free video memory in KiB (NVIDIA only); elsewhere the SSBO limit decides.
 constexpr GLenum kNvxAvailableVidmemKiB = 0x9049;
 // ... and how often, and how much, the driver has evicted from video memory since the context began:
-// each row prints them, since the step past 2^25 (README) comes and goes with what a run holds.
+// each row prints them, to tell a row that paid for evictions (none did on the H100, README).
 constexpr GLenum kNvxEvictionCount = 0x904A;
 constexpr GLenum kNvxEvictedKiB = 0x904B;
 bool gMemoryInfo = false;
@@ -51,7 +51,7 @@ struct Args {
     lw::gl45::PrimitivesOptions options;
     bool verify = false;
     bool directUpload = false;
-    // How the large buffers come to be (README: the step past 2^25 moves with them).
+    // How the large buffers come to be (README: none of these moved the figures once the clocks were warm).
     bool reserveFirst = false;
     bool descending = false;
     int holdMiB = 0;
@@ -235,9 +235,7 @@ int main(int argc, char** argv) {
     std::printf("\n");
 
     const size_t maxN = size_t(1) << maxLog2;
-    // Only the buffers the chosen ops need. The kernels' step past 2^25 (README) moves with the buffers
-    // a run holds, not only with N (H100: compaction at 2^27 0.56 ms in a run holding 512 MiB buffers,
-    // 1.75 ms in one holding 1 GiB buffers), so a run holds nothing that no op reads.
+    // Only the buffers the chosen ops need: a run holds nothing that no op reads.
     const bool sorts = wants(args, "sort") || wants(args, "sortkv");
     const bool outOfPlace = wants(args, "copy") || wants(args, "compact") || wants(args, "scan");
     const bool dynamic = args.storage == "dynamic";
