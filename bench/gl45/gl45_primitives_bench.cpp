@@ -141,7 +141,7 @@ Buffer makeBuffer(size_t elements, bool cpuWritable = true) {
 
 // The inputs, a hash of the element index (Wellons' lowbias32) so that the GPU can write the same values
 // as the CPU without an upload (--gpu-input): what the rows read, 50 % kept for compaction, bytes for
-// the scan (no overflow before 2^24 elements a byte), full keys for the sort.
+// the scan (its sums wrap mod 2^32 past 2^24 elements, as the CPU's check does), full keys for the sort.
 enum class Input : uint32_t { Compact = 0, Scan = 1, Sort = 2 };
 
 uint32_t hash32(uint32_t x) {

@@ -41,15 +41,15 @@ struct PrimitivesOptions {
     bool forceSharedMemory = false;
     // Scan and compaction walk inputs longer than this in consecutive slices of this many elements
     // (rounded down to whole tiles), the three steps once per slice with the running total carried in
-    // the O(P) partials: P chunks of one slice lie close together in memory instead of spread over the
-    // whole input. 0: one slice.
+    // the O(P) partials, so that step 3 could re-read a slice from L2. On an H100 slower at every size
+    // measured, as each slice pays its dispatches again (README), so 0: one slice.
     uint32_t sliceElements = 0;
     // Scan and compaction fold step 2 into step 3: each workgroup adds up the chunk counts before its own
     // (at most P words) instead of one workgroup scanning them in a dispatch of its own, so a slice takes
     // two dispatches instead of three (the radix sort's scan of its digit counts included). The split and
     // reduceByKey keep three: the split's rejected elements start after the whole input's kept count.
-    // On an H100 one dispatch and barrier fewer saved 0.004 ms at 2^22 (compaction 0.0320 -> 0.0285 ms)
-    // and 0.0060 ms at 2^25 (README); off: the three steps of Paper I as written.
+    // On an H100 one dispatch and barrier fewer saved 0.0046 ms at 2^22 (compaction 0.0331 -> 0.0285 ms)
+    // and 0.0074 ms at 2^25 (0.1535 -> 0.1461; README); off: the three steps of Paper I as written.
     bool foldChunkScan = true;
 };
 
@@ -119,10 +119,8 @@ public:
     bool usesSubgroups() const { return useSubgroups_; }
     uint32_t itemsPerThread() const { return items_; }
     uint32_t maxWorkgroups() const { return maxGroups_; }
-    // Elements per slice of scan and compaction (a whole number of tiles), 0 for one slice.
-    uint32_t sliceElements() const { return slice_; }
-    bool foldsChunkScan() const { return foldChunkScan_; }
-    // "tile 256x16, P <= 1056, subgroup arithmetic (32 wide), radix 8 bits/pass"
+    // "tile 256x16, P <= 1056, subgroup arithmetic (32 wide), radix 8 bits/pass, one slice, step 2 folded
+    // into step 3, max 536870911 elements"
     std::string description() const;
 
 private:
