@@ -355,8 +355,9 @@ int main(int argc, char** argv) {
         }
         for (const bool kv : {false, true}) {
             if (!wants(args, kv ? "sortkv" : "sort")) continue;
-            std::vector<uint32_t> host(n);
-            for (size_t i = 0; i < n; ++i) host[i] = inputValue(uint32_t(i), uint32_t(k), Input::Sort);
+            // On the CPU only where an upload or the check reads it (--gpu-input refills `a` on the GPU).
+            std::vector<uint32_t> host(!args.gpuInput || args.verify ? n : 0);
+            for (size_t i = 0; i < host.size(); ++i) host[i] = inputValue(uint32_t(i), uint32_t(k), Input::Sort);
             if (!args.lean && !args.gpuInput) upload(pristine, host);
             const double ms = lw::bench::medianGpuMs(
                 args.runs,
