@@ -150,6 +150,8 @@ step primitives 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-lo
 # Paper I's three steps as written, beside the default that folds step 2 into step 3, inputs written on
 # the GPU (no upload between rows).
 step primitives_three_steps 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5 --ops compact,scan,sort --gpu-input --three-steps
+# Scan and compaction in one pass with decoupled look-back, beside them.
+step primitives_single_pass 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5 --ops compact,scan --gpu-input --single-pass
 # What GL compute streams in the primitives' own access patterns: their yardstick (the copy row runs on a
 # copy engine on NVIDIA).
 [ -x "$bin/gl45_bandwidth_bench" ] && step bandwidth 60 "$bin/gl45_bandwidth_bench" --min-log2 "${logs[1]}" --max-log2 "${logs[1]}" --runs 5 --workgroups 1056

@@ -91,6 +91,9 @@ Args parse(int argc, char** argv) {
     app.add_flag("--fold,!--three-steps", a.options.foldChunkScan,
                  "scan and compaction: each workgroup of step 3 adds up the chunk counts before its own, no step 2 "
                  "dispatch (PrimitivesOptions::foldChunkScan, the default), or the three steps apart");
+    app.add_flag("--single-pass", a.options.singlePass,
+                 "scan and compaction in one dispatch with decoupled look-back (PrimitivesOptions::singlePass), "
+                 "reading the input once instead of twice");
     app.add_flag("--shared", a.options.forceSharedMemory, "shared-memory workgroup scans even where subgroup arithmetic exists");
     app.add_flag("--verify", a.verify, "check every result against the CPU (slow for large inputs)");
     app.add_flag("--direct-upload", a.directUpload,

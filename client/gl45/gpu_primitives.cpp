@@ -1,6 +1,8 @@
 #include "client/gl45/gpu_primitives.h"
 
 #include <algorithm>
+#include <cstdlib>
+#include <cstring>
 #include <utility>
 
 #include <fmt/format.h>
@@ -32,6 +34,12 @@ constexpr uint32_t kModeWriteTotal = 4;
 constexpr uint32_t kModeCarry = 8;
 constexpr uint32_t kModeSumBase = 16;
 
+// The single pass's look-back words (primitives.comp, SINGLE_PASS): 8 words of counters and the total,
+// then LB_SETS sets of a status, an aggregate and an inclusive prefix per workgroup of a round.
+constexpr uint32_t kLookBackSets = 4;
+constexpr uint32_t kLookBackTotal = 1 + kLookBackSets;
+constexpr uint32_t kLookBackHeader = 8;
+
 // The shader's element is a tightly packed u32 (std430 uint[] has a 4-byte stride) and its vector loads
 // are uvec4: buffers are read from offset 0, so the 16-byte alignment holds.
 constexpr size_t kElementBytes = sizeof(uint32_t);
@@ -46,7 +54,10 @@ constexpr uint32_t kWorkgroupSize = 256;
 constexpr GLenum kSubgroupSize = 0x9532;
 constexpr GLenum kSubgroupStages = 0x9533;
 constexpr GLenum kSubgroupFeatures = 0x9534;
+constexpr GLint kSubgroupFeatureVote = 0x2;
 constexpr GLint kSubgroupFeatureArithmetic = 0x4;
+constexpr GLint kSubgroupFeatureBallot = 0x8;
+constexpr GLint kSubgroupFeaturesUsed = kSubgroupFeatureVote | kSubgroupFeatureArithmetic | kSubgroupFeatureBallot;
 constexpr GLint kComputeStageBit = 0x20;
 
 // Inserts `defines` after the first line (#version) of `source`.
@@ -129,6 +140,17 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
     }
     p->radixBits_ = options.radixBitsPerPass;
     p->foldChunkScan_ = options.foldChunkScan;
+    p->singlePass_ = options.singlePass;
+    // llvmpipe with more than one thread gave wrong single-pass results: read back after the dispatch,
+    // tiles were missing and the look-back's done counters short of the tile count, as if the dispatch
+    // had ended with workgroups still waiting on their predecessors. One thread runs it correctly.
+    const char* renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
+    const char* lpThreads = std::getenv("LP_NUM_THREADS");
+    if (p->singlePass_ && renderer != nullptr && std::strstr(renderer, "llvmpipe") != nullptr &&
+        (lpThreads == nullptr || std::strcmp(lpThreads, "1") != 0)) {
+        lw::log::warn("GpuPrimitives: the single pass needs LP_NUM_THREADS=1 on llvmpipe; using Paper I's steps");
+        p->singlePass_ = false;
+    }
     // Slices are whole tiles, so a slice's first element keeps the 16-byte alignment of the vector loads;
     // the binding offset must also meet the SSBO offset alignment (16 to 256 bytes on common drivers).
     if (options.sliceElements != 0) {
@@ -154,7 +176,8 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
         glGetIntegerv(kSubgroupStages, &stages);
         glGetIntegerv(kSubgroupFeatures, &features);
         // blockExclusiveScan keeps WG/16 + 1 subgroup sums: subgroups narrower than 16 take the fallback.
-        if (size >= 16 && (stages & kComputeStageBit) != 0 && (features & kSubgroupFeatureArithmetic) != 0) {
+        // (vote and ballot: the single pass's look-back, one status per lane)
+        if (size >= 16 && (stages & kComputeStageBit) != 0 && (features & kSubgroupFeaturesUsed) == kSubgroupFeaturesUsed) {
             p->useSubgroups_ = true;
             p->subgroupSize_ = uint32_t(size);
         }
@@ -171,13 +194,13 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
 
     // Compile the scan now so a broken driver shows at create(), not in the middle of a frame; a
     // subgroup variant that does not compile falls back to shared memory.
-    if (!p->program(kScan)) {
+    if (!p->program(kScan) || (p->singlePass_ && !p->program(kScan, kPredNone, false, false, 0, true))) {
         if (p->useSubgroups_) {
             lw::log::warn("GpuPrimitives: subgroup variant failed to compile; using the shared-memory scan");
             p->useSubgroups_ = false;
             p->programs_.clear();
         }
-        if (!p->program(kScan)) {
+        if (!p->program(kScan) || (p->singlePass_ && !p->program(kScan, kPredNone, false, false, 0, true))) {
             error = "GpuPrimitives: primitives.comp failed to compile (see log)";
             return nullptr;
         }
@@ -194,18 +217,21 @@ std::string GpuPrimitives::description() const {
                        useSubgroups_ ? fmt::format("subgroup arithmetic ({} wide)", subgroupSize_)
                                      : std::string("shared-memory scan"),
                        radixBits_, slice_ != 0 ? fmt::format("slices of {} elements", slice_) : "one slice",
+                       singlePass_ ? "scan and compaction in a single pass" :
                        foldChunkScan_ ? "step 2 folded into step 3" : "three steps", maxElements_);
 }
 
-const gl::Program& GpuPrimitives::program(int kernel, int pred, bool values, bool writeInvalid, int segOp) {
+const gl::Program& GpuPrimitives::program(int kernel, int pred, bool values, bool writeInvalid, int segOp,
+                                          bool singlePass) {
     const uint64_t key = uint64_t(kernel) | uint64_t(pred) << 8 | uint64_t(values) << 16 |
-                         uint64_t(writeInvalid) << 17 | uint64_t(segOp) << 18;
+                         uint64_t(writeInvalid) << 17 | uint64_t(segOp) << 18 | uint64_t(singlePass) << 24;
     auto it = programs_.find(key);
     if (it != programs_.end()) return it->second;
     const std::string defines =
         fmt::format("#define KERNEL {}\n#define WG {}\n#define ITEMS {}\n#define USE_SUBGROUP {}\n#define PRED {}\n"
-                    "#define HAS_VALUES {}\n#define SPLIT_WRITE_INVALID {}\n#define SEG_OP {}\n",
-                    kernel, wg_, items_, useSubgroups_ ? 1 : 0, pred, values ? 1 : 0, writeInvalid ? 1 : 0, segOp);
+                    "#define HAS_VALUES {}\n#define SPLIT_WRITE_INVALID {}\n#define SEG_OP {}\n#define SINGLE_PASS {}\n",
+                    kernel, wg_, items_, useSubgroups_ ? 1 : 0, pred, values ? 1 : 0, writeInvalid ? 1 : 0, segOp,
+                    singlePass ? 1 : 0);
     std::string error;
     gl::Program prog = gl::compileComputeProgram(withDefines(kShader_primitives_comp, defines),
                                                  fmt::format("primitives.comp[kernel {}, pred {}, values {}]",
@@ -226,6 +252,23 @@ GpuPrimitives::Plan GpuPrimitives::plan(uint32_t n) const {
 }
 
 size_t GpuPrimitives::partialsFor(const Plan& p) { return (2 * size_t(p.groups) + 2) * kElementBytes; }
+
+uint32_t GpuPrimitives::singlePassGroups(uint32_t n) const { return std::min(std::max(divUp(n, wg_ * items_), 1u), maxGroups_); }
+
+size_t GpuPrimitives::lookBackBytes(uint32_t groups) {
+    return (kLookBackHeader + 3 * size_t(kLookBackSets) * groups) * kElementBytes;
+}
+
+void GpuPrimitives::dispatchSinglePass(const gl::Program& prog, uint32_t n, uint32_t mode) {
+    const uint32_t groups = singlePassGroups(n);
+    ensure(partials_, partialsBytes_, lookBackBytes(groups));
+    // The counters and the status words start at zero; the values are written before they are read.
+    glClearNamedBufferSubData(partials_.handle(), GL_R32UI, 0,
+                              GLsizeiptr(kLookBackHeader + kLookBackSets * groups) * GLsizeiptr(kElementBytes),
+                              GL_RED_INTEGER, GL_UNSIGNED_INT, nullptr);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 7, partials_.handle());
+    dispatch(prog, Plan{groups, 0}, n, 0, mode, 0, 0, groups);
+}
 
 void GpuPrimitives::ensure(gl::Buffer& buffer, size_t& capacity, size_t bytes) {
     if (buffer && capacity >= bytes) return;
@@ -274,6 +317,12 @@ void GpuPrimitives::dispatch(const gl::Program& prog, const Plan& p, uint32_t n,
 }
 
 void GpuPrimitives::scan(const gl::Buffer& in, gl::Buffer& out, uint32_t n, bool inclusive) {
+    if (singlePass_) {
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, in.handle());
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, out.handle());
+        dispatchSinglePass(program(kScan, kPredNone, false, false, 0, true), n, inclusive ? kModeInclusive : 0);
+        return;
+    }
     const uint32_t step = sliceFor(n);
     const uint32_t slices = divUp(n, step);
     const Plan p = plan(step);
@@ -334,9 +383,15 @@ void GpuPrimitives::countAndScan(const Plan& p, const gl::Buffer& keys, const gl
     dispatch(program(kScan), one, p.groups, 0, kModeWriteTotal | (carry ? kModeCarry : 0), p.groups, 0, 1, p.groups);
 }
 
-GpuPrimitives::Plan GpuPrimitives::compactSlices(const gl::Buffer& in, gl::Buffer& out, uint32_t n,
-                                                 const gl::Buffer* flags) {
+uint32_t GpuPrimitives::compactInto(const gl::Buffer& in, gl::Buffer& out, uint32_t n, const gl::Buffer* flags) {
     const int pred = flags != nullptr ? kPredFlags : kPredNonZero;
+    if (singlePass_) {
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, in.handle());
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, out.handle());
+        if (flags != nullptr) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 5, flags->handle());
+        dispatchSinglePass(program(kSplit, pred, false, false, 0, true), n, 0);
+        return kLookBackTotal;
+    }
     const uint32_t step = sliceFor(n);
     const uint32_t slices = divUp(n, step);
     const Plan p = plan(step);
@@ -362,7 +417,7 @@ GpuPrimitives::Plan GpuPrimitives::compactSlices(const gl::Buffer& in, gl::Buffe
         if (flags != nullptr) bindElements(5, *flags, first, count);
         dispatch(program(kSplit, pred), p, count, 0, mode, total, 0, p.groups, carry);
     }
-    return p;
+    return p.groups;
 }
 
 uint32_t GpuPrimitives::readPartial(uint32_t index) {
@@ -382,9 +437,9 @@ void GpuPrimitives::compact(const gl::Buffer& in, gl::Buffer& out, uint32_t n, c
     if (!checkSize(in, n, "input", "compact") || !checkSize(out, n, "output", "compact") ||
         (flags != nullptr && !checkSize(*flags, n, "flags", "compact")))
         return;
-    const Plan p = compactSlices(in, out, n, flags);
+    const uint32_t count = compactInto(in, out, n, flags);
     glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
-    glCopyNamedBufferSubData(partials_.handle(), countOut.handle(), GLintptr(p.groups) * GLintptr(kElementBytes),
+    glCopyNamedBufferSubData(partials_.handle(), countOut.handle(), GLintptr(count) * GLintptr(kElementBytes),
                              GLintptr(countOffset), kElementBytes);
     glMemoryBarrier(GL_ALL_BARRIER_BITS);
 }
@@ -394,8 +449,7 @@ uint32_t GpuPrimitives::compact(const gl::Buffer& in, gl::Buffer& out, uint32_t 
     if (!checkSize(in, n, "input", "compact") || !checkSize(out, n, "output", "compact") ||
         (flags != nullptr && !checkSize(*flags, n, "flags", "compact")))
         return 0;
-    const Plan p = compactSlices(in, out, n, flags);
-    return readPartial(p.groups);
+    return readPartial(compactInto(in, out, n, flags));
 }
 
 uint32_t GpuPrimitives::split(const gl::Buffer& keys, const gl::Buffer* values, gl::Buffer& outKeys,
@@ -501,20 +555,23 @@ uint32_t GpuPrimitives::reduceByKey(const gl::Buffer& keys, const gl::Buffer& va
     return readPartial(p.groups);
 }
 
+size_t GpuPrimitives::scanPartialsBytes(uint32_t n) const {
+    return singlePass_ ? lookBackBytes(singlePassGroups(n)) : partialsFor(plan(sliceFor(n)));
+}
+
 size_t GpuPrimitives::temporaryBytes(Op op, uint32_t n) const {
     const Plan p = plan(n);
     const size_t partials = partialsFor(p);
     switch (op) {
         case Op::Scan:
-        case Op::Compact:
+        case Op::Compact: return scanPartialsBytes(n);
         case Op::Split:
         case Op::ReduceByKey: return partials;
         case Op::RadixSort:
         case Op::RadixSortWithValues: {
             const size_t counts = size_t(1u << radixBits_) * p.groups * kElementBytes;
             // The counts' own scan needs partials for (radix * P) elements.
-            const Plan pc = plan(uint32_t((1u << radixBits_) * p.groups));
-            const size_t countPartials = std::max(partials, partialsFor(pc));
+            const size_t countPartials = std::max(partials, scanPartialsBytes((1u << radixBits_) * p.groups));
             const size_t pingPong = size_t(n) * kElementBytes * (op == Op::RadixSortWithValues ? 2 : 1);
             return counts + countPartials + pingPong;
         }
@@ -530,7 +587,9 @@ void GpuPrimitives::reserve(Op op, uint32_t n) {
         if (op == Op::RadixSortWithValues) ensure(sortValues_, sortValuesBytes_, size_t(n) * kElementBytes);
         ensure(counts_, countsBytes_, size_t(kMaxRadix) * p.groups * kElementBytes);
         // the counts' own scan (radixSort)
-        partials = std::max(partials, partialsFor(plan(uint32_t((1u << radixBits_) * p.groups))));
+        partials = std::max(partials, scanPartialsBytes((1u << radixBits_) * p.groups));
+    } else if (op == Op::Scan || op == Op::Compact) {
+        partials = scanPartialsBytes(n);
     }
     ensure(partials_, partialsBytes_, partials);
 }

@@ -51,6 +51,14 @@ struct PrimitivesOptions {
     // On an H100 one dispatch and barrier fewer saved 0.0046 ms at 2^22 (compaction 0.0331 -> 0.0285 ms)
     // and 0.0074 ms at 2^25 (0.1535 -> 0.1461; README); off: the three steps of Paper I as written.
     bool foldChunkScan = true;
+    // Scan and compaction in one dispatch that reads the input once: tiles are taken in order and each
+    // finds its start by decoupled look-back at the totals its predecessors published, in O(P) words
+    // reused round by round (primitives.comp, SINGLE_PASS). Not Paper I's chunk walk: it relies on
+    // workgroups that have started to run on while others wait for them: NVIDIA's GL does, llvmpipe only
+    // with LP_NUM_THREADS=1 (elsewhere on llvmpipe the steps run instead). Overrides sliceElements and
+    // foldChunkScan for scan and compaction. Off: on an H200 it took 1.5x (2^22) to 2x (2^25) the time of
+    // the folded steps (README), its look-back's waits costing more than the second read saves.
+    bool singlePass = false;
 };
 
 enum class ReduceOp { Sum, Min, Max };
@@ -117,6 +125,8 @@ public:
     // llvmpipe's 128 MiB).
     uint32_t maxElements() const { return maxElements_; }
     bool usesSubgroups() const { return useSubgroups_; }
+    // Whether scan and compaction take the single pass (PrimitivesOptions::singlePass, where it runs).
+    bool usesSinglePass() const { return singlePass_; }
     uint32_t itemsPerThread() const { return items_; }
     uint32_t maxWorkgroups() const { return maxGroups_; }
     // "tile 256x16, P <= 1056, subgroup arithmetic (32 wide), radix 8 bits/pass, one slice, step 2 folded
@@ -131,7 +141,7 @@ private:
     GpuPrimitives() = default;
     Plan plan(uint32_t n) const;
     const gl::Program& program(int kernel, int pred = 4, bool values = false, bool writeInvalid = false,
-                               int segOp = 0);
+                               int segOp = 0, bool singlePass = false);
     // Bytes of partials_ a pass of plan p uses: per-chunk totals, their scan, two totals.
     static size_t partialsFor(const Plan& p);
     void ensure(gl::Buffer& buffer, size_t& capacity, size_t bytes);
@@ -148,8 +158,17 @@ private:
     // scan starts from the total already at partials_[P] (the slices before).
     void countAndScan(const Plan& p, const gl::Buffer& keys, const gl::Buffer* flags, uint32_t first, uint32_t n,
                       int pred, uint32_t bit, bool carry);
-    // Steps 1-3 of compaction, slice by slice; the count ends at partials_[P] of the plan returned.
-    Plan compactSlices(const gl::Buffer& in, gl::Buffer& out, uint32_t n, const gl::Buffer* flags);
+    // Steps 1-3 of compaction, slice by slice, or its single pass; returns where in partials_ the count
+    // ends.
+    uint32_t compactInto(const gl::Buffer& in, gl::Buffer& out, uint32_t n, const gl::Buffer* flags);
+    // Workgroups of a single pass over n elements (the look-back's round) and the partials_ bytes it uses.
+    uint32_t singlePassGroups(uint32_t n) const;
+    static size_t lookBackBytes(uint32_t groups);
+    // Bytes of partials_ a scan or compaction of n elements uses.
+    size_t scanPartialsBytes(uint32_t n) const;
+    // Zeroes the look-back words and runs `program` (KERNEL_SCAN or KERNEL_SPLIT built with SINGLE_PASS)
+    // over n elements; the inputs and outputs are bound already.
+    void dispatchSinglePass(const gl::Program& program, uint32_t n, uint32_t mode);
     // Elements per slice for an input of n: n itself when not slicing.
     uint32_t sliceFor(uint32_t n) const { return slice_ != 0 && n > slice_ ? slice_ : n; }
     uint32_t readPartial(uint32_t index);
@@ -160,6 +179,7 @@ private:
     uint32_t radixBits_ = 8;
     uint32_t slice_ = 0;
     bool foldChunkScan_ = false;
+    bool singlePass_ = false;
     uint32_t subgroupSize_ = 0;
     bool useSubgroups_ = false;
     uint32_t maxElements_ = 0;

@@ -4,6 +4,10 @@
 add_executable(gl45_primitives_test gpu_primitives_test.cpp)
 target_link_libraries(gl45_primitives_test PRIVATE lightwire_gl45 GTest::gtest GTest::gtest_main lightwire_warnings)
 gtest_discover_tests(gl45_primitives_test PROPERTIES LABELS gpu TIMEOUT 300 DISCOVERY_TIMEOUT 60)
+# The single-pass configurations skip on a multi-threaded llvmpipe (GpuPrimitives falls back to the steps
+# there); with one thread they run.
+add_test(NAME gl45_primitives_single_pass_test COMMAND gl45_primitives_test --gtest_filter=*single*)
+set_tests_properties(gl45_primitives_single_pass_test PROPERTIES LABELS gpu TIMEOUT 300 ENVIRONMENT LP_NUM_THREADS=1)
 
 # The primitives again on the OSMesa fallback context (no EGL linked); test names get an Osmesa prefix.
 add_executable(gl45_primitives_osmesa_test gpu_primitives_test.cpp)

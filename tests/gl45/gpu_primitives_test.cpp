@@ -67,19 +67,20 @@ struct Config {
     uint32_t radixBits;
     uint32_t sliceElements = 0;  // scan and compaction in slices (rounded down to whole tiles; 0: one slice)
     bool foldChunkScan = false;  // step 2 folded into step 3 (the library default), else the three steps apart
+    bool singlePass = false;     // scan and compaction in one pass with decoupled look-back
 };
 
 std::string configName(const testing::TestParamInfo<Config>& info) {
     return "P" + (info.param.maxWorkgroups == 0 ? std::string("auto") : std::to_string(info.param.maxWorkgroups)) +
            (info.param.forceSharedMemory ? "_shared" : "_default") + "_radix" + std::to_string(info.param.radixBits) +
            (info.param.sliceElements != 0 ? "_slice" + std::to_string(info.param.sliceElements) : std::string()) +
-           (info.param.foldChunkScan ? "_fold" : "");
+           (info.param.foldChunkScan ? "_fold" : "") + (info.param.singlePass ? "_single" : "");
 }
 
 // Without it GoogleTest prints the struct's bytes, padding included: test names that change between runs.
 void PrintTo(const Config& c, std::ostream* os) {
     *os << "P=" << c.maxWorkgroups << (c.forceSharedMemory ? " shared" : " default") << " radix" << c.radixBits
-        << " slice " << c.sliceElements << (c.foldChunkScan ? " fold" : "");
+        << " slice " << c.sliceElements << (c.foldChunkScan ? " fold" : "") << (c.singlePass ? " single" : "");
 }
 
 class Primitives : public testing::TestWithParam<Config> {
@@ -93,9 +94,13 @@ protected:
         options.radixBitsPerPass = GetParam().radixBits;
         options.sliceElements = GetParam().sliceElements;
         options.foldChunkScan = GetParam().foldChunkScan;
+        options.singlePass = GetParam().singlePass;
         std::string error;
         prims_ = GpuPrimitives::create(error, options);
         ASSERT_TRUE(prims_) << error;
+        if (GetParam().singlePass && !prims_->usesSinglePass())
+            GTEST_SKIP() << "no single pass on this context (llvmpipe: gl45_primitives_single_pass_test runs "
+                            "these with LP_NUM_THREADS=1)";
         if (GetParam().forceSharedMemory && !prims_->usesSubgroups()) {
             // Same as the default configuration on a GPU without subgroup arithmetic: nothing new.
         }
@@ -203,10 +208,12 @@ protected:
 TEST_P(Primitives, DescribesItself) {
     std::printf("GpuPrimitives: %s\n", prims_->description().c_str());
     EXPECT_GE(prims_->maxElements(), 1u << 20);
-    // O(P) temporaries for everything but the sort's ping-pong buffers.
+    // O(P) temporaries for everything but the sort's ping-pong buffers: the three steps keep two words
+    // per workgroup, the single pass three in each of its four look-back sets.
     const size_t p = prims_->maxWorkgroups();
-    EXPECT_LE(prims_->temporaryBytes(GpuPrimitives::Op::Scan, 1u << 24), (2 * p + 2) * 4);
-    EXPECT_LE(prims_->temporaryBytes(GpuPrimitives::Op::Compact, 1u << 24), (2 * p + 2) * 4);
+    const size_t bound = GetParam().singlePass ? (12 * p + 8) * 4 : (2 * p + 2) * 4;
+    EXPECT_LE(prims_->temporaryBytes(GpuPrimitives::Op::Scan, 1u << 24), bound);
+    EXPECT_LE(prims_->temporaryBytes(GpuPrimitives::Op::Compact, 1u << 24), bound);
     EXPECT_GE(prims_->temporaryBytes(GpuPrimitives::Op::RadixSortWithValues, 1u << 24), size_t(8) << 24);
 }
 
@@ -345,7 +352,11 @@ INSTANTIATE_TEST_SUITE_P(Gl45, Primitives,
                                          Config{3, false, 8, 20000},
                                          // Step 2 folded: with slices and carries on the shared-memory
                                          // scan, and in one slice with P from the GPU.
-                                         Config{3, true, 8, 20000, true}, Config{0, false, 8, 0, true}),
+                                         Config{3, true, 8, 20000, true}, Config{0, false, 8, 0, true},
+                                         // Single pass: with P from the GPU (2^22 included), and rounds of
+                                         // 3 tiles on the shared-memory scan, so that the edge sizes reuse
+                                         // every look-back set several times.
+                                         Config{0, false, 8, 0, true, true}, Config{3, true, 8, 0, false, true}),
                          configName);
 
 // 2^26 elements: beyond llvmpipe's 128 MiB SSBO limit (2^25 u32), so disabled here; on the GPU machine:
@@ -359,17 +370,24 @@ TEST(PrimitivesHuge, DISABLED_Scan_Compact_Sort_2e26) {
     const size_t n = size_t(1) << 26;
     if (prims->maxElements() < n) GTEST_SKIP() << "this GPU binds at most " << prims->maxElements() << " elements";
     const std::vector<uint32_t> keys = randomKeys(n, 31);
-    {
+    std::vector<uint32_t> want(n);
+    std::exclusive_scan(keys.begin(), keys.end(), want.begin(), 0u);
+    std::vector<uint32_t> kept;
+    std::copy_if(keys.begin(), keys.end(), std::back_inserter(kept), [](uint32_t k) { return k != 0; });
+    // Scan and compaction in both designs: Paper I's steps and the single pass (64 rounds of look-back).
+    for (bool singlePass : {false, true}) {
+        PrimitivesOptions options;
+        options.singlePass = singlePass;
+        auto scanner = GpuPrimitives::create(error, options);
+        ASSERT_TRUE(scanner) << error;
+        if (scanner->usesSinglePass() != singlePass) continue;
+        const std::string how = singlePass ? " (single pass)" : " (steps)";
         Buffer bin = upload(keys), bout = upload({}, n);
-        prims->exclusiveScan(bin, bout, uint32_t(n));
-        std::vector<uint32_t> want(n);
-        std::exclusive_scan(keys.begin(), keys.end(), want.begin(), 0u);
-        expectEqual(download(bout, n), want, "scan 2^26");
-        const uint32_t m = prims->compact(bin, bout, uint32_t(n));
-        std::vector<uint32_t> kept;
-        std::copy_if(keys.begin(), keys.end(), std::back_inserter(kept), [](uint32_t k) { return k != 0; });
-        ASSERT_EQ(m, kept.size());
-        expectEqual(download(bout, m), kept, "compact 2^26");
+        scanner->exclusiveScan(bin, bout, uint32_t(n));
+        expectEqual(download(bout, n), want, "scan 2^26" + how);
+        const uint32_t m = scanner->compact(bin, bout, uint32_t(n));
+        ASSERT_EQ(m, kept.size()) << how;
+        expectEqual(download(bout, m), kept, "compact 2^26" + how);
     }
     Buffer bk = upload(keys), bv = upload(iota(n));
     prims->radixSort(bk, &bv, uint32_t(n));

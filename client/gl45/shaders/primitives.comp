@@ -5,7 +5,8 @@
 // KERNEL_RADIX_COUNT), (2) one small scan over the P per-workgroup totals (KERNEL_SCAN with P = 1, run
 // in place), (3) each workgroup writes its chunk to the offsets of step 2 (KERNEL_SCAN, KERNEL_SPLIT,
 // KERNEL_RADIX_SCATTER, KERNEL_SEG_REDUCE). Temporary storage is O(P), and all outputs keep input order
-// (stable), which the radix sort relies on.
+// (stable), which the radix sort relies on. Scan and compaction also have a single pass (SINGLE_PASS,
+// below) that reads the input once.
 //
 // gpu_primitives.cpp inserts its #defines right after the #version line; the defaults below are only
 // there so that glslangValidator can check the file on its own.
@@ -33,10 +34,15 @@
 #ifndef SEG_OP
 #define SEG_OP 0
 #endif
+#ifndef SINGLE_PASS
+#define SINGLE_PASS 0
+#endif
 
 #if USE_SUBGROUP
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_arithmetic : require
+#extension GL_KHR_shader_subgroup_ballot : require
+#extension GL_KHR_shader_subgroup_vote : require
 #endif
 
 #define KERNEL_REDUCE 1
@@ -61,6 +67,14 @@
 #endif
 
 layout(local_size_x = WG) in;
+
+// SINGLE_PASS (scan and compaction only): one dispatch instead of the three steps. Tiles are taken in
+// order from a counter, and each workgroup finds its tile's start by looking back at the totals its
+// predecessors published (decoupled look-back), so the input is read once. The tiles form rounds of
+// uNumGroups (the workgroups dispatched, about as many as are resident); the look-back words of round r
+// live in set r % LB_SETS and are reused only once rounds r - LB_SETS and r - LB_SETS + 1 (its readers:
+// a look-back never reaches two rounds back) are done, so the temporary storage stays O(P).
+#define LB_SETS 4u
 
 // Bindings. Two views of the same buffer (uint and uvec4) let full tiles load 16 bytes per instruction.
 layout(std430, binding = 0) readonly buffer InKeys { uint inKeys[]; };
@@ -235,6 +249,158 @@ void loadPred(uint first, out uint p[ITEMS]) {
 
 uint numTiles() { return (uN + (TILE - 1u)) / TILE; }
 
+#if SINGLE_PASS
+// Look-back words (zeroed by the caller before each dispatch, but for the values): [0] the tile counter,
+// [1, 1 + LB_SETS) tiles done per set (cumulative over the rounds that use it), [LB_TOTAL] the grand total
+// (written by the last tile), then LB_SETS sets of uNumGroups status words (round tag << 2 | status),
+// then as many aggregates and as many inclusive prefixes.
+layout(std430, binding = 7) coherent volatile buffer Lookback { uint lb[]; };
+#define LB_TOTAL (1u + LB_SETS)
+#define LB_STATUS 8u
+#define ST_AGGREGATE 1u
+#define ST_INCLUSIVE 2u
+shared uint sTile;
+shared uint sTileBase;
+
+uint lbStatus(uint set, uint slot) { return LB_STATUS + set * uNumGroups + slot; }
+uint lbAggregate(uint set, uint slot) { return LB_STATUS + (LB_SETS + set) * uNumGroups + slot; }
+uint lbInclusive(uint set, uint slot) { return LB_STATUS + (2u * LB_SETS + set) * uNumGroups + slot; }
+// Round q is done when every one of its tiles has finished its look-back.
+bool roundDone(uint q) { return lb[1u + q % LB_SETS] >= uNumGroups * (q / LB_SETS + 1u); }
+
+// The next tile in input order (numTiles() or more: none left). Before the tile's round writes its set,
+// the two rounds that last read the set must be done; they have lower tiles, all taken by running
+// workgroups, so the wait ends. Must be reached by the whole workgroup.
+uint takeTile() {
+    barrier();  // every thread has read sTile (and sTileBase) of the previous tile
+    if (gl_LocalInvocationID.x == 0u) {
+        uint tile = atomicAdd(lb[0], 1u);
+        uint r = tile / uNumGroups;
+        if (tile < numTiles() && r >= LB_SETS) {
+            while (!roundDone(r - LB_SETS)) {}
+            while (!roundDone(r - LB_SETS + 1u)) {}
+        }
+        sTile = tile;
+    }
+    barrier();
+    return sTile;
+}
+
+// Look-back words are volatile: every read in a wait goes to memory (coherent: past the SM's cache), and
+// a value is read only after the status that announces it, with a barrier between, as it was written.
+void publish(uint set, uint slot, uint tag, uint status, uint value) {
+    lb[status == ST_INCLUSIVE ? lbInclusive(set, slot) : lbAggregate(set, slot)] = value;
+    memoryBarrierBuffer();  // the value before the status that announces it
+    lb[lbStatus(set, slot)] = tag | status;
+}
+
+// Waits until tile j (round rj) has published; at `lowest` (the first tile of the previous round) the
+// wait is for its inclusive prefix, so that no look-back reaches two rounds back.
+uint waitStatus(uint j, uint lowest) {
+    uint rj = j / uNumGroups;
+    uint want = (rj + 1u) << 2;
+    uint at = lbStatus(rj % LB_SETS, j - rj * uNumGroups);
+    uint st;
+    do {
+        st = lb[at];
+    } while ((st & ~3u) != want || (j == lowest && (st & 3u) != ST_INCLUSIVE));
+    return st;
+}
+
+// The value tile j published with status st.
+uint publishedValue(uint j, uint st) {
+    uint rj = j / uNumGroups, sj = j - rj * uNumGroups, setj = rj % LB_SETS;
+    return lb[(st & 3u) == ST_INCLUSIVE ? lbInclusive(setj, sj) : lbAggregate(setj, sj)];
+}
+
+// Thread 0 (or lane 0 of subgroup 0) ends a tile's look-back: its inclusive prefix, the grand total
+// from the last tile, and the count of tiles of its set done reading.
+void finishLookBack(uint tile, uint prefix, uint aggregate) {
+    uint r = tile / uNumGroups, slot = tile - r * uNumGroups, set = r % LB_SETS;
+    publish(set, slot, (r + 1u) << 2, ST_INCLUSIVE, prefix + aggregate);
+    if (tile + 1u == numTiles()) lb[LB_TOTAL] = prefix + aggregate;
+    memoryBarrierBuffer();
+    atomicAdd(lb[1u + set], 1u);  // this tile reads no look-back word any more
+}
+
+uint lowestLookedAt(uint tile) {
+    uint r = tile / uNumGroups;
+    return r > 0u ? (r - 1u) * uNumGroups : 0u;
+}
+
+// Thread 0: publishes the tile's aggregate, adds up its predecessors' back to the nearest inclusive
+// prefix, publishes its own inclusive prefix and returns its exclusive one. One status read per
+// predecessor: the fallback where the workgroup scan has no subgroups.
+uint lookBack(uint tile, uint aggregate) {
+    uint r = tile / uNumGroups;
+    uint prefix = 0u;
+    if (tile > 0u) {
+        publish(r % LB_SETS, tile - r * uNumGroups, (r + 1u) << 2, ST_AGGREGATE, aggregate);
+        uint lowest = lowestLookedAt(tile);
+        for (uint j = tile - 1u;; --j) {
+            uint st = waitStatus(j, lowest);
+            memoryBarrierBuffer();
+            prefix += publishedValue(j, st);
+            if ((st & 3u) == ST_INCLUSIVE) break;
+        }
+    }
+    finishLookBack(tile, prefix, aggregate);
+    return prefix;
+}
+
+#if USE_SUBGROUP
+// Subgroup 0: lane l reads the status of tile j0 - l, so one round trip to memory covers a subgroup's
+// worth of predecessors; the sum runs up to the nearest inclusive prefix in the window, or over the whole
+// window and on to the next one.
+uint lookBackSubgroup(uint tile, uint aggregate) {
+    uint lane = gl_SubgroupInvocationID;
+    uint r = tile / uNumGroups;
+    uint prefix = 0u;
+    if (tile > 0u) {
+        if (lane == 0u) publish(r % LB_SETS, tile - r * uNumGroups, (r + 1u) << 2, ST_AGGREGATE, aggregate);
+        uint lowest = lowestLookedAt(tile);
+        for (uint j0 = tile - 1u;; j0 -= gl_SubgroupSize) {
+            bool present = j0 >= lowest + lane;  // tile j0 - lane exists and is not past `lowest`
+            uint j = j0 - lane;
+            uint st = present ? waitStatus(j, lowest) : 0u;
+            memoryBarrierBuffer();
+            bool inclusive = present && (st & 3u) == ST_INCLUSIVE;
+            // A window that stops short of a full subgroup holds `lowest`, whose status is inclusive.
+            bool found = subgroupAny(inclusive);
+            uint nearest = subgroupBallotFindLSB(subgroupBallot(inclusive));
+            prefix += subgroupAdd(present && (!found || lane <= nearest) ? publishedValue(j, st) : 0u);
+            if (found) break;
+        }
+    }
+    if (lane == 0u) finishLookBack(tile, prefix, aggregate);
+    return prefix;
+}
+#endif
+
+// The first output slot of the tile: its predecessors' total. Must be reached by the whole workgroup.
+uint tileStart(uint tile, uint tileTotal, uint running) {
+#if USE_SUBGROUP
+    if (gl_SubgroupID == 0u) {
+        uint prefix = lookBackSubgroup(tile, tileTotal);
+        if (gl_SubgroupInvocationID == 0u) sTileBase = prefix;
+    }
+#else
+    if (gl_LocalInvocationID.x == 0u) sTileBase = lookBack(tile, tileTotal);
+#endif
+    barrier();
+    return sTileBase;
+}
+#define FIRST_TILE(t0) takeTile()
+#define NEXT_TILE(tile) takeTile()
+#define END_TILE(t1) numTiles()
+#else
+// Paper I: the workgroup walks its own chunk, carrying the running total.
+uint tileStart(uint tile, uint tileTotal, uint running) { return running; }
+#define FIRST_TILE(t0) (t0)
+#define NEXT_TILE(tile) ((tile) + 1u)
+#define END_TILE(t1) (t1)
+#endif
+
 // ===================================================================================================
 #if KERNEL == KERNEL_REDUCE
 // Step 1: partials[g] = sum (or count of valid elements) over chunk g.
@@ -277,13 +443,14 @@ void main() {
                    : (uMode & MODE_CARRY) != 0u    ? partials[uCarryIndex]
                                                    : 0u;
     bool inclusive = (uMode & MODE_INCLUSIVE) != 0u;
-    for (uint tile = t0; tile < t1; ++tile) {
+    for (uint tile = FIRST_TILE(t0); tile < END_TILE(t1); tile = NEXT_TILE(tile)) {
         uint k[ITEMS];
         loadKeys(tile * TILE, k, 0u);
         uint s = 0u;
         for (uint j = 0u; j < ITEMS; ++j) s += k[j];
         uint tileTotal;
-        uint prefix = blockExclusiveScan(s, tileTotal) + running;
+        uint prefix = blockExclusiveScan(s, tileTotal);
+        prefix += tileStart(tile, tileTotal, running);
         uint o[ITEMS];
         for (uint j = 0u; j < ITEMS; ++j) {
             uint x = k[j];
@@ -317,13 +484,17 @@ void main() {
     uint t = gl_LocalInvocationID.x;
     uint t0 = g * uChunkTiles;
     uint t1 = min(t0 + uChunkTiles, numTiles());
+#if SINGLE_PASS
+    uint validBefore = 0u;  // (each tile's start comes from its look-back)
+#else
     uint validBefore = (uMode & MODE_SUM_BASE) != 0u ? chunkStartFromCounts(g) : partials[g];
+#endif
 #if SPLIT_WRITE_INVALID
     // The split runs in one slice, steps 1-3 apart: validBefore counts from this input's start.
     uint invalidBefore = min(t0 * TILE, uN) - validBefore;
     uint totalValid = partials[uTotalIndex];
 #endif
-    for (uint tile = t0; tile < t1; ++tile) {
+    for (uint tile = FIRST_TILE(t0); tile < END_TILE(t1); tile = NEXT_TILE(tile)) {
         uint first = tile * TILE;
         uint k[ITEMS];
         loadKeys(first, k, 0u);
@@ -350,6 +521,7 @@ void main() {
         for (uint j = 0u; j < ITEMS; ++j) c += p[j];
         uint tileValid;
         uint rank = blockExclusiveScan(c, tileValid);  // its barriers also end the previous tile's reads
+        uint start = tileStart(tile, tileValid, validBefore);
         uint tileCount = min(uint(TILE), uN - first);
         for (uint j = 0u; j < ITEMS; ++j) {
             uint item = t * ITEMS + j;
@@ -379,9 +551,9 @@ void main() {
 #endif
         for (uint q = t; q < outCount; q += WG) {
 #if SPLIT_WRITE_INVALID
-            uint dst = q < tileValid ? validBefore + q : totalValid + invalidBefore + (q - tileValid);
+            uint dst = q < tileValid ? start + q : totalValid + invalidBefore + (q - tileValid);
 #else
-            uint dst = validBefore + q;
+            uint dst = start + q;
 #endif
             outKeys[dst] = sStageK[q];
 #if HAS_VALUES
