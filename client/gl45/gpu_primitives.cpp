@@ -194,13 +194,14 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
 
     // Compile the scan now so a broken driver shows at create(), not in the middle of a frame; a
     // subgroup variant that does not compile falls back to shared memory.
-    if (!p->program(kScan) || (p->singlePass_ && !p->program(kScan, kPredNone, false, false, 0, true))) {
+    auto scansCompile = [&p] { return p->program(kScan) && (!p->singlePass_ || p->program(kScan, kPredNone, false, false, 0, true)); };
+    if (!scansCompile()) {
         if (p->useSubgroups_) {
             lw::log::warn("GpuPrimitives: subgroup variant failed to compile; using the shared-memory scan");
             p->useSubgroups_ = false;
             p->programs_.clear();
         }
-        if (!p->program(kScan) || (p->singlePass_ && !p->program(kScan, kPredNone, false, false, 0, true))) {
+        if (!scansCompile()) {
             error = "GpuPrimitives: primitives.comp failed to compile (see log)";
             return nullptr;
         }

@@ -374,7 +374,8 @@ TEST(PrimitivesHuge, DISABLED_Scan_Compact_Sort_2e26) {
     std::exclusive_scan(keys.begin(), keys.end(), want.begin(), 0u);
     std::vector<uint32_t> kept;
     std::copy_if(keys.begin(), keys.end(), std::back_inserter(kept), [](uint32_t k) { return k != 0; });
-    // Scan and compaction in both designs: Paper I's steps and the single pass (64 rounds of look-back).
+    // Scan and compaction in both designs: Paper I's steps and the single pass (16 rounds of look-back
+    // with ITEMS 16 and 1,056 workgroups).
     for (bool singlePass : {false, true}) {
         PrimitivesOptions options;
         options.singlePass = singlePass;
