@@ -12,6 +12,7 @@
 //   gl45_primitives_bench --min-log2 24 --max-log2 25 --ops compact --hold-mib 4096
 //   gl45_primitives_bench --min-log2 24 --max-log2 28 --ops compact,sort --lean
 //   gl45_primitives_bench --min-log2 24 --max-log2 28 --ops compact,scan,sort --gpu-input --three-steps
+//   gl45_primitives_bench --min-log2 22 --max-log2 28 --ops sort,sortkv --gpu-input --ranking rounds --pass-times
 //                                                 # how the buffers and inputs come to be; with
 //                                                 # GL_NVX_gpu_memory_info each row adds free video
 //                                                 # memory and the driver's evictions so far
@@ -20,6 +21,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -50,6 +52,7 @@ struct Args {
     std::string ops = "copy,compact,scan,sort,sortkv";
     lw::gl45::PrimitivesOptions options;
     bool verify = false;
+    bool passTimes = false;
     bool directUpload = false;
     // How the large buffers come to be (README: none of these moved the figures once the clocks were warm).
     bool reserveFirst = false;
@@ -57,6 +60,7 @@ struct Args {
     int holdMiB = 0;
     bool lean = false;
     std::string storage = "dynamic";
+    std::string ranking = "auto";
     int sliceLog2 = 0;
     bool gpuInput = false;
 };
@@ -94,7 +98,21 @@ Args parse(int argc, char** argv) {
     app.add_flag("--single-pass", a.options.singlePass,
                  "scan and compaction in one dispatch with decoupled look-back (PrimitivesOptions::singlePass), "
                  "reading the input once instead of twice");
+    app.add_option("--ranking", a.ranking,
+                   "how radix passes rank a tile: auto (the multi-split where subgroups carry it, else rounds), "
+                   "multi-split, rounds (PrimitivesOptions::radixRanking)")
+        ->check(CLI::IsMember({"auto", "multi-split", "rounds"}))
+        ->capture_default_str();
+    app.add_option("--radix-items", a.options.radixItemsPerThread,
+                   "elements per thread per tile of the radix passes (default: 12 with the subgroup multi-split, "
+                   "else --items)")
+        ->check(CLI::IsMember({4u, 8u, 12u, 16u, 20u, 24u, 28u, 32u}));
+    app.add_option("--radix-workgroups", a.options.radixWorkgroups,
+                   "at most P workgroups a radix pass (default: 4x --workgroups with the subgroup multi-split)")
+        ->check(CLI::Range(1u, 65536u));
     app.add_flag("--shared", a.options.forceSharedMemory, "shared-memory workgroup scans even where subgroup arithmetic exists");
+    app.add_flag("--pass-times", a.passTimes,
+                 "after each row, one more run with GL timestamps around every dispatch: milliseconds per kernel");
     app.add_flag("--verify", a.verify, "check every result against the CPU (slow for large inputs)");
     app.add_flag("--direct-upload", a.directUpload,
                  "upload inputs with glBufferSubData straight into the buffers the primitives read (default: into a "
@@ -125,6 +143,9 @@ Args parse(int argc, char** argv) {
     } catch (const CLI::ParseError& e) {
         std::exit(app.exit(e));
     }
+    a.options.radixRanking = a.ranking == "multi-split" ? lw::gl45::RadixRanking::MultiSplit
+                             : a.ranking == "rounds"    ? lw::gl45::RadixRanking::Rounds
+                                                        : lw::gl45::RadixRanking::Auto;
     if (a.sliceLog2 != 0) a.options.sliceElements = uint32_t(1) << std::min(a.sliceLog2, 31);
     return a;
 }
@@ -305,6 +326,17 @@ int main(int argc, char** argv) {
                            maxN32);
     }
 
+    // --pass-times: one more run of `op` with a timestamp pair around each dispatch, its kernels' times.
+    auto printPassTimes = [&](const std::function<void()>& setup, const std::function<void()>& op) {
+        if (!args.passTimes) return;
+        setup();
+        prims->setPassTiming(true);
+        op();
+        prims->setPassTiming(false);
+        std::printf("  passes (ms):");
+        for (const auto& [kernel, ms] : prims->takePassTimes()) std::printf("  %s %.4f", kernel.c_str(), ms);
+        std::printf("\n");
+    };
     int failures = 0;
     for (int step = 0; step <= maxLog2 - args.minLog2; ++step) {
         const int k = args.descending ? maxLog2 - step : args.minLog2 + step;
@@ -320,8 +352,10 @@ int main(int argc, char** argv) {
             // 50 % kept: zero or a nonzero key, at random.
             const std::vector<uint32_t> host = makeInput(a, n, uint32_t(k), Input::Compact);
             const size_t kept = size_t(std::count_if(host.begin(), host.end(), [](uint32_t x) { return x != 0; }));
-            const double ms = lw::bench::medianGpuMs(args.runs, [] {}, [&] { prims->compact(a, b, n32, nullptr, count, 0); });
+            auto op = [&] { prims->compact(a, b, n32, nullptr, count, 0); };
+            const double ms = lw::bench::medianGpuMs(args.runs, [] {}, op);
             row("compact 50%", n, ms, 4.0 * double(n + kept), prims->temporaryBytes(lw::gl45::GpuPrimitives::Op::Compact, n32));
+            printPassTimes([] {}, op);
             if (args.verify) {
                 uint32_t m = 0;
                 glGetNamedBufferSubData(count.handle(), 0, 4, &m);
@@ -339,8 +373,10 @@ int main(int argc, char** argv) {
         }
         if (wants(args, "scan")) {
             const std::vector<uint32_t> host = makeInput(a, n, uint32_t(k), Input::Scan);
-            const double ms = lw::bench::medianGpuMs(args.runs, [] {}, [&] { prims->exclusiveScan(a, b, n32); });
+            auto op = [&] { prims->exclusiveScan(a, b, n32); };
+            const double ms = lw::bench::medianGpuMs(args.runs, [] {}, op);
             row("exclusive scan", n, ms, 8.0 * double(n), prims->temporaryBytes(lw::gl45::GpuPrimitives::Op::Scan, n32));
+            printPassTimes([] {}, op);
             if (args.verify) {
                 std::vector<uint32_t> got(n);
                 glGetNamedBufferSubData(b.handle(), 0, GLsizeiptr(n * 4), got.data());
@@ -362,18 +398,18 @@ int main(int argc, char** argv) {
             std::vector<uint32_t> host(!args.gpuInput || args.verify ? n : 0);
             for (size_t i = 0; i < host.size(); ++i) host[i] = inputValue(uint32_t(i), uint32_t(k), Input::Sort);
             if (!args.lean && !args.gpuInput) upload(pristine, host);
-            const double ms = lw::bench::medianGpuMs(
-                args.runs,
-                [&] {
-                    if (args.gpuInput) fillOnGpu(a, n, uint32_t(k), Input::Sort);
-                    else if (args.lean) upload(a, host);
-                    else glCopyNamedBufferSubData(pristine.handle(), a.handle(), 0, 0, GLsizeiptr(n * 4));
-                },
-                [&] { prims->radixSort(a, kv ? &values : nullptr, n32, 32); });
+            auto setup = [&] {
+                if (args.gpuInput) fillOnGpu(a, n, uint32_t(k), Input::Sort);
+                else if (args.lean) upload(a, host);
+                else glCopyNamedBufferSubData(pristine.handle(), a.handle(), 0, 0, GLsizeiptr(n * 4));
+            };
+            auto op = [&] { prims->radixSort(a, kv ? &values : nullptr, n32, 32); };
+            const double ms = lw::bench::medianGpuMs(args.runs, setup, op);
             row(kv ? "sort k+v u32" : "sort keys u32", n, ms, (kv ? 64.0 : 32.0) * double(n),
                 prims->temporaryBytes(kv ? lw::gl45::GpuPrimitives::Op::RadixSortWithValues
                                          : lw::gl45::GpuPrimitives::Op::RadixSort,
                                       n32));
+            printPassTimes(setup, op);
             if (args.verify) {
                 std::vector<uint32_t> got(n);
                 glGetNamedBufferSubData(a.handle(), 0, GLsizeiptr(n * 4), got.data());

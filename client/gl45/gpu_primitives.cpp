@@ -25,6 +25,7 @@ enum Kernel : int {
     kRadixScatter = 5,
     kSegReduce = 6,
     kSegFixup = 7,
+    kRadixMultiSplit = 8,
 };
 enum Pred : int { kPredFlags = 0, kPredNonZero = 1, kPredBitClear = 2, kPredHead = 3, kPredNone = 4 };
 
@@ -58,6 +59,7 @@ constexpr GLint kSubgroupFeatureVote = 0x2;
 constexpr GLint kSubgroupFeatureArithmetic = 0x4;
 constexpr GLint kSubgroupFeatureBallot = 0x8;
 constexpr GLint kSubgroupFeaturesUsed = kSubgroupFeatureVote | kSubgroupFeatureArithmetic | kSubgroupFeatureBallot;
+constexpr GLint kSubgroupFeatureShuffle = 0x10;
 constexpr GLint kComputeStageBit = 0x20;
 
 // Inserts `defines` after the first line (#version) of `source`.
@@ -123,15 +125,11 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
 
     GLint sharedBytes = 0;
     glGetIntegerv(GL_MAX_COMPUTE_SHARED_MEMORY_SIZE, &sharedBytes);
-    // The radix scatter with values stages 2 * 256 * ITEMS words plus 2 KiB of digit bases and 1 KiB of
-    // scan scratch: ITEMS = 16 needs 35 KiB (NVIDIA gives 48 KiB to GL), ITEMS = 8 needs 20 KiB (GL's
-    // guaranteed minimum is 32 KiB, llvmpipe's too).
+    // ITEMS = 16 where a workgroup may have 48 KiB of shared memory (NVIDIA's GL), 8 where only GL's
+    // guaranteed 32 KiB (llvmpipe); what the radix scatter needs of it is checked below.
     p->items_ = options.itemsPerThread != 0 ? options.itemsPerThread : (sharedBytes >= 48 * 1024 ? 16u : 8u);
-    if (p->items_ % 4 != 0 || p->items_ > 32 ||
-        size_t(2 * kWorkgroupSize * p->items_ + 3 * kMaxRadix) * 4 > size_t(sharedBytes)) {
-        error = fmt::format("GpuPrimitives: itemsPerThread = {} must be a multiple of 4, <= 32, and fit {} bytes "
-                            "of shared memory",
-                            p->items_, sharedBytes);
+    if (p->items_ % 4 != 0 || p->items_ > 32) {
+        error = fmt::format("GpuPrimitives: itemsPerThread = {} must be a multiple of 4 and <= 32", p->items_);
         return nullptr;
     }
     if (options.radixBitsPerPass != 4 && options.radixBitsPerPass != 8) {
@@ -206,18 +204,90 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
             return nullptr;
         }
     }
+    // The multi-split's peer masks are one ballot word, and the group's count travels by shuffle:
+    // subgroups of up to 32 lanes that tile the workgroup. Elsewhere (64-wide subgroups, none at all) its
+    // lanes are 32 threads exchanging digits through shared memory.
+    if (p->useSubgroups_ && p->subgroupSize_ <= 32 && kWorkgroupSize % p->subgroupSize_ == 0) {
+        GLint features = 0;
+        glGetIntegerv(kSubgroupFeatures, &features);
+        p->matchSubgroup_ = (features & kSubgroupFeatureShuffle) != 0;
+        if (p->matchSubgroup_) p->lanes_ = p->subgroupSize_;
+    }
+    // (After the scans' compile check: a subgroup variant that failed there takes the threads instead.)
+    p->multiSplit_ = options.radixRanking == RadixRanking::MultiSplit ||
+                     (options.radixRanking == RadixRanking::Auto && p->matchSubgroup_);
+    const bool tunedRadix = p->multiSplit_ && p->matchSubgroup_;
+    p->radixItems_ = options.radixItemsPerThread != 0 ? options.radixItemsPerThread : tunedRadix ? 12u : p->items_;
+    // The scatter with values stages 2 * 256 * ITEMS words; the rounds' rank histogram (16 * 256 words and
+    // padding) shares them, the multi-split's per-warp digit counts (256 per warp) come on top; plus
+    // 2 KiB of digit bases and offsets and 1 KiB of scan scratch. ITEMS = 12: 36 KiB with the
+    // multi-split on 32-lane subgroups, 28 KiB with the rounds; ITEMS = 8: 28 / 20.5 KiB.
+    const size_t stageWords = 2 * size_t(kWorkgroupSize) * p->radixItems_;
+    const size_t scatterWords =
+        (p->multiSplit_ ? stageWords + kWorkgroupSize / p->lanes_ * kMaxRadix
+                        : std::max(stageWords, size_t(16 * kWorkgroupSize + kWorkgroupSize / 2))) +
+        4 * kMaxRadix;
+    if (p->radixItems_ % 4 != 0 || p->radixItems_ > 32 || scatterWords * kElementBytes > size_t(sharedBytes)) {
+        error = fmt::format("GpuPrimitives: radix items per thread = {} must be a multiple of 4, <= 32, and the "
+                            "radix scatter's {} bytes of shared memory must fit this GPU's {}",
+                            p->radixItems_, scatterWords * kElementBytes, sharedBytes);
+        return nullptr;
+    }
+    // Short chunks hide the multi-split's latency: on an H100, 4,224 workgroups sorted 2^28 keys in
+    // 14.5 ms against 17.4 with 1,056 (tiles of 2,048), and in 12.7 against 13.2 with 2,112 (3,072; README).
+    p->radixGroups_ = std::clamp<uint32_t>(
+        options.radixWorkgroups != 0 ? options.radixWorkgroups : tunedRadix ? 4 * p->maxGroups_ : p->maxGroups_, 1,
+        65536);
     lw::log::debug("GpuPrimitives: {}", p->description());
     return p;
 }
 
-GpuPrimitives::~GpuPrimitives() = default;
+GpuPrimitives::~GpuPrimitives() {
+    for (const TimedPass& pass : timedPasses_) glDeleteQueries(2, pass.queries);
+}
+
+std::vector<std::pair<std::string, double>> GpuPrimitives::takePassTimes() {
+    auto name = [](int kernel) -> std::string {
+        switch (kernel) {
+            case kReduce: return "count";
+            case kScan: return "scan";
+            case kSplit: return "split";
+            case kRadixCount: return "radix count";
+            case kRadixScatter: return "radix 4-bit rounds";
+            case kRadixMultiSplit: return "radix multi-split";
+            case kSegReduce: return "segmented reduce";
+            case kSegFixup: return "segment fix-up";
+            default: return fmt::format("kernel {}", kernel);
+        }
+    };
+    std::vector<std::pair<std::string, double>> times;
+    for (const TimedPass& pass : timedPasses_) {
+        GLuint64 t0 = 0, t1 = 0;
+        glGetQueryObjectui64v(pass.queries[0], GL_QUERY_RESULT, &t0);
+        glGetQueryObjectui64v(pass.queries[1], GL_QUERY_RESULT, &t1);
+        glDeleteQueries(2, pass.queries);
+        const std::string kernel = name(pass.kernel);
+        auto it = std::find_if(times.begin(), times.end(), [&](const auto& t) { return t.first == kernel; });
+        if (it == times.end()) it = times.insert(times.end(), {kernel, 0.0});
+        it->second += double(t1 - t0) * 1e-6;
+    }
+    timedPasses_.clear();
+    return times;
+}
+
+std::string GpuPrimitives::radixRanking() const {
+    const std::string tiles = fmt::format("tiles {}x{}, P <= {}", wg_, radixItems_, radixGroups_);
+    if (!multiSplit_) return "4-bit rounds, " + tiles;
+    if (matchSubgroup_) return fmt::format("multi-split, ballots ({}-lane subgroups), {}", lanes_, tiles);
+    return "multi-split, lanes exchanged in shared memory, " + tiles;
+}
 
 std::string GpuPrimitives::description() const {
-    return fmt::format("tile {}x{}, P <= {}, {}, radix {} bits/pass, {}, {}, max {} elements", wg_, items_,
+    return fmt::format("tile {}x{}, P <= {}, {}, radix {} bits/pass ({}), {}, {}, max {} elements", wg_, items_,
                        maxGroups_,
                        useSubgroups_ ? fmt::format("subgroup arithmetic ({} wide)", subgroupSize_)
                                      : std::string("shared-memory scan"),
-                       radixBits_, slice_ != 0 ? fmt::format("slices of {} elements", slice_) : "one slice",
+                       radixBits_, radixRanking(), slice_ != 0 ? fmt::format("slices of {} elements", slice_) : "one slice",
                        singlePass_ ? "scan and compaction in a single pass" :
                        foldChunkScan_ ? "step 2 folded into step 3" : "three steps", maxElements_);
 }
@@ -228,24 +298,28 @@ const gl::Program& GpuPrimitives::program(int kernel, int pred, bool values, boo
                          uint64_t(writeInvalid) << 17 | uint64_t(segOp) << 18 | uint64_t(singlePass) << 24;
     auto it = programs_.find(key);
     if (it != programs_.end()) return it->second;
+    // The radix passes' tiles have their own ITEMS (radixPlan).
+    const bool radixKernel = kernel == kRadixCount || kernel == kRadixScatter || kernel == kRadixMultiSplit;
     const std::string defines =
         fmt::format("#define KERNEL {}\n#define WG {}\n#define ITEMS {}\n#define USE_SUBGROUP {}\n#define PRED {}\n"
-                    "#define HAS_VALUES {}\n#define SPLIT_WRITE_INVALID {}\n#define SEG_OP {}\n#define SINGLE_PASS {}\n",
-                    kernel, wg_, items_, useSubgroups_ ? 1 : 0, pred, values ? 1 : 0, writeInvalid ? 1 : 0, segOp,
-                    singlePass ? 1 : 0);
+                    "#define HAS_VALUES {}\n#define SPLIT_WRITE_INVALID {}\n#define SEG_OP {}\n#define SINGLE_PASS {}\n"
+                    "#define LANES {}\n#define MATCH_SUBGROUP {}\n",
+                    kernel, wg_, radixKernel ? radixItems_ : items_, useSubgroups_ ? 1 : 0, pred, values ? 1 : 0,
+                    writeInvalid ? 1 : 0, segOp, singlePass ? 1 : 0, lanes_, matchSubgroup_ ? 1 : 0);
     std::string error;
     gl::Program prog = gl::compileComputeProgram(withDefines(kShader_primitives_comp, defines),
                                                  fmt::format("primitives.comp[kernel {}, pred {}, values {}]",
                                                              kernel, pred, values ? 1 : 0),
                                                  error);
     if (!prog) lw::log::error("{}", error);
+    if (prog) programKernels_[prog.handle()] = kernel;
     return programs_.emplace(key, std::move(prog)).first->second;
 }
 
-GpuPrimitives::Plan GpuPrimitives::plan(uint32_t n) const {
+GpuPrimitives::Plan GpuPrimitives::plan(uint32_t n, uint32_t items, uint32_t maxGroups) const {
     Plan p;
-    const uint32_t tiles = divUp(n, wg_ * items_);
-    const uint32_t groups = std::min(std::max(tiles, 1u), maxGroups_);
+    const uint32_t tiles = divUp(n, wg_ * items);
+    const uint32_t groups = std::min(std::max(tiles, 1u), maxGroups);
     p.chunkTiles = divUp(std::max(tiles, 1u), groups);
     // No workgroup without a tile: P = the chunks actually needed.
     p.groups = divUp(std::max(tiles, 1u), p.chunkTiles);
@@ -312,7 +386,16 @@ void GpuPrimitives::dispatch(const gl::Program& prog, const Plan& p, uint32_t n,
     glProgramUniform1ui(h, 5, totalIndex);
     glProgramUniform1ui(h, 6, digitBits);
     glProgramUniform1ui(h, 7, carryIndex);
-    glDispatchCompute(groups, 1, 1);
+    if (passTiming_) {
+        TimedPass pass{programKernels_[h], {0, 0}};
+        glGenQueries(2, pass.queries);
+        glQueryCounter(pass.queries[0], GL_TIMESTAMP);
+        glDispatchCompute(groups, 1, 1);
+        glQueryCounter(pass.queries[1], GL_TIMESTAMP);
+        timedPasses_.push_back(pass);
+    } else {
+        glDispatchCompute(groups, 1, 1);
+    }
     // Every pass reads what the one before wrote, as SSBO.
     glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
 }
@@ -494,13 +577,13 @@ void GpuPrimitives::radixSort(gl::Buffer& keys, gl::Buffer* values, uint32_t n, 
     }
     if (!checkSize(keys, n, "keys", "radixSort") || (values != nullptr && !checkSize(*values, n, "values", "radixSort")))
         return;
-    const Plan p = plan(n);
+    const Plan p = radixPlan(n);
     reserve(values != nullptr ? Op::RadixSortWithValues : Op::RadixSort, n);
 
     GLuint srcK = keys.handle(), dstK = sortKeys_.handle();
     GLuint srcV = values != nullptr ? values->handle() : 0, dstV = values != nullptr ? sortValues_.handle() : 0;
     const gl::Program& count = program(kRadixCount);
-    const gl::Program& scatter = program(kRadixScatter, kPredNone, values != nullptr);
+    const gl::Program& scatter = program(multiSplit_ ? kRadixMultiSplit : kRadixScatter, kPredNone, values != nullptr);
     for (uint32_t shift = 0; shift < bits; shift += radixBits_) {
         const uint32_t digitBits = std::min(radixBits_, bits - shift);
         const uint32_t digits = 1u << digitBits;
@@ -570,9 +653,10 @@ size_t GpuPrimitives::temporaryBytes(Op op, uint32_t n) const {
         case Op::ReduceByKey: return partials;
         case Op::RadixSort:
         case Op::RadixSortWithValues: {
-            const size_t counts = size_t(1u << radixBits_) * p.groups * kElementBytes;
+            const Plan r = radixPlan(n);
+            const size_t counts = size_t(1u << radixBits_) * r.groups * kElementBytes;
             // The counts' own scan needs partials for (radix * P) elements.
-            const size_t countPartials = std::max(partials, scanPartialsBytes((1u << radixBits_) * p.groups));
+            const size_t countPartials = std::max(partials, scanPartialsBytes((1u << radixBits_) * r.groups));
             const size_t pingPong = size_t(n) * kElementBytes * (op == Op::RadixSortWithValues ? 2 : 1);
             return counts + countPartials + pingPong;
         }
@@ -586,9 +670,10 @@ void GpuPrimitives::reserve(Op op, uint32_t n) {
     if (op == Op::RadixSort || op == Op::RadixSortWithValues) {
         ensure(sortKeys_, sortKeysBytes_, size_t(n) * kElementBytes);
         if (op == Op::RadixSortWithValues) ensure(sortValues_, sortValuesBytes_, size_t(n) * kElementBytes);
-        ensure(counts_, countsBytes_, size_t(kMaxRadix) * p.groups * kElementBytes);
+        const Plan r = radixPlan(n);
+        ensure(counts_, countsBytes_, size_t(kMaxRadix) * r.groups * kElementBytes);
         // the counts' own scan (radixSort)
-        partials = std::max(partials, scanPartialsBytes((1u << radixBits_) * p.groups));
+        partials = std::max(partials, scanPartialsBytes((1u << radixBits_) * r.groups));
     } else if (op == Op::Scan || op == Op::Compact) {
         partials = scanPartialsBytes(n);
     }

@@ -23,10 +23,26 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "client/gl/gl_objects.h"
 
 namespace lw::gl45 {
+
+// How a radix pass ranks each tile's keys by their digit (primitives.comp).
+enum class RadixRanking {
+    // The multi-split where subgroups carry it (ballots and shuffles, at most 32 lanes), else the rounds.
+    Auto,
+    // Warp-level multi-split: the lanes of a warp holding the same digit find each other with one ballot
+    // per digit bit, and per-warp digit counters give every key its stable rank in one walk over the
+    // tile, all 8 bits at once (KERNEL_RADIX_MULTISPLIT). Without subgroups its lanes are 32 threads
+    // exchanging digits through shared memory: the same ranks, 1.4x the time of the rounds on llvmpipe.
+    MultiSplit,
+    // The 4-bit ranking rounds of a block radix sort: per-thread counters and a 16 x 256 scan, twice per
+    // 8-bit digit (KERNEL_RADIX_SCATTER).
+    Rounds,
+};
 
 struct PrimitivesOptions {
     // P, the most workgroups (chunks) one pass uses; 0 picks it from the GPU (8 per SM where
@@ -59,6 +75,15 @@ struct PrimitivesOptions {
     // foldChunkScan for scan and compaction. Off: on an H200 it took 1.5x (2^22) to 2x (2^25) the time of
     // the folded steps (README), its look-back's waits costing more than the second read saves.
     bool singlePass = false;
+    // On an H100 at 2^28 keys the multi-split sorted in 12.7 ms, the rounds in 23.6 (README).
+    RadixRanking radixRanking = RadixRanking::Auto;
+    // Elements per thread per tile of the radix passes (multiple of 4, <= 32) and their most workgroups;
+    // 0 picks, with the subgroup multi-split, 12 and 4 * maxWorkgroups (tiles of 3,072 keys; 4,224
+    // workgroups on an H100), which sorted 2^28 keys in 12.7 ms there against 14.5 with tiles of 2,048
+    // and 4,224 workgroups, 17.9 with tiles of 4,096 and 2,112 (README); elsewhere itemsPerThread and
+    // maxWorkgroups.
+    uint32_t radixItemsPerThread = 0;
+    uint32_t radixWorkgroups = 0;
 };
 
 enum class ReduceOp { Sum, Min, Max };
@@ -121,16 +146,26 @@ public:
     // Bytes of temporary buffers held now.
     size_t allocatedBytes() const;
 
+    // Per-kernel GPU times for benchmarks: while on, each dispatch is bracketed by two GL timestamp
+    // queries. takePassTimes() waits for them and returns milliseconds per kernel ("radix count",
+    // "radix multi-split", ...), in order of first use, since the last take.
+    void setPassTiming(bool on) { passTiming_ = on; }
+    std::vector<std::pair<std::string, double>> takePassTimes();
+
     // Largest n a single buffer binding allows here (GL_MAX_SHADER_STORAGE_BLOCK_SIZE / 4: 2^25 on
     // llvmpipe's 128 MiB).
     uint32_t maxElements() const { return maxElements_; }
     bool usesSubgroups() const { return useSubgroups_; }
     // Whether scan and compaction take the single pass (PrimitivesOptions::singlePass, where it runs).
     bool usesSinglePass() const { return singlePass_; }
+    // How a radix pass ranks its tiles: "multi-split, ballots (32-lane subgroups)", "multi-split, lanes
+    // exchanged in shared memory" or "4-bit rounds", and its tiles: "tiles 256x12, P <= 4224".
+    std::string radixRanking() const;
     uint32_t itemsPerThread() const { return items_; }
     uint32_t maxWorkgroups() const { return maxGroups_; }
-    // "tile 256x16, P <= 1056, subgroup arithmetic (32 wide), radix 8 bits/pass, one slice, step 2 folded
-    // into step 3, max 536870911 elements"
+    // "tile 256x16, P <= 1056, subgroup arithmetic (32 wide), radix 8 bits/pass (multi-split, ballots
+    // (32-lane subgroups), tiles 256x12, P <= 4224), one slice, step 2 folded into step 3, max 536870911
+    // elements"
     std::string description() const;
 
 private:
@@ -139,7 +174,9 @@ private:
         uint32_t chunkTiles = 0;  // tiles per workgroup
     };
     GpuPrimitives() = default;
-    Plan plan(uint32_t n) const;
+    Plan plan(uint32_t n) const { return plan(n, items_, maxGroups_); }
+    Plan plan(uint32_t n, uint32_t items, uint32_t maxGroups) const;
+    Plan radixPlan(uint32_t n) const { return plan(n, radixItems_, radixGroups_); }
     const gl::Program& program(int kernel, int pred = 4, bool values = false, bool writeInvalid = false,
                                int segOp = 0, bool singlePass = false);
     // Bytes of partials_ a pass of plan p uses: per-chunk totals, their scan, two totals.
@@ -182,8 +219,20 @@ private:
     bool singlePass_ = false;
     uint32_t subgroupSize_ = 0;
     bool useSubgroups_ = false;
+    bool multiSplit_ = false;
+    bool matchSubgroup_ = false;  // the multi-split's lanes are subgroup invocations (else 32 threads)
+    uint32_t lanes_ = 32;
+    uint32_t radixItems_ = 16;   // ITEMS of the radix passes
+    uint32_t radixGroups_ = 1024;  // their P at most
     uint32_t maxElements_ = 0;
     std::map<uint64_t, gl::Program> programs_;
+    std::map<GLuint, int> programKernels_;  // program handle -> KERNEL, for the pass times
+    struct TimedPass {
+        int kernel;
+        GLuint queries[2];
+    };
+    bool passTiming_ = false;
+    std::vector<TimedPass> timedPasses_;
 
     gl::Buffer partials_;  // O(P): per-chunk totals, their scan, totals, segment leads
     size_t partialsBytes_ = 0;

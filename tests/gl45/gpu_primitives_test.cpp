@@ -68,19 +68,26 @@ struct Config {
     uint32_t sliceElements = 0;  // scan and compaction in slices (rounded down to whole tiles; 0: one slice)
     bool foldChunkScan = false;  // step 2 folded into step 3 (the library default), else the three steps apart
     bool singlePass = false;     // scan and compaction in one pass with decoupled look-back
+    RadixRanking ranking = RadixRanking::Auto;  // how radix passes rank a tile
+    uint32_t radixItems = 0;                     // their ITEMS (0: the library's choice)
 };
 
 std::string configName(const testing::TestParamInfo<Config>& info) {
     return "P" + (info.param.maxWorkgroups == 0 ? std::string("auto") : std::to_string(info.param.maxWorkgroups)) +
            (info.param.forceSharedMemory ? "_shared" : "_default") + "_radix" + std::to_string(info.param.radixBits) +
            (info.param.sliceElements != 0 ? "_slice" + std::to_string(info.param.sliceElements) : std::string()) +
-           (info.param.foldChunkScan ? "_fold" : "") + (info.param.singlePass ? "_single" : "");
+           (info.param.foldChunkScan ? "_fold" : "") + (info.param.singlePass ? "_single" : "") +
+           (info.param.ranking == RadixRanking::Rounds       ? "_rounds"
+            : info.param.ranking == RadixRanking::MultiSplit ? "_multisplit"
+                                                             : "") +
+           (info.param.radixItems != 0 ? "_items" + std::to_string(info.param.radixItems) : std::string());
 }
 
 // Without it GoogleTest prints the struct's bytes, padding included: test names that change between runs.
 void PrintTo(const Config& c, std::ostream* os) {
     *os << "P=" << c.maxWorkgroups << (c.forceSharedMemory ? " shared" : " default") << " radix" << c.radixBits
-        << " slice " << c.sliceElements << (c.foldChunkScan ? " fold" : "") << (c.singlePass ? " single" : "");
+        << " slice " << c.sliceElements << (c.foldChunkScan ? " fold" : "") << (c.singlePass ? " single" : "")
+        << " ranking " << int(c.ranking) << " radix items " << c.radixItems;
 }
 
 class Primitives : public testing::TestWithParam<Config> {
@@ -95,6 +102,8 @@ protected:
         options.sliceElements = GetParam().sliceElements;
         options.foldChunkScan = GetParam().foldChunkScan;
         options.singlePass = GetParam().singlePass;
+        options.radixRanking = GetParam().ranking;
+        options.radixItemsPerThread = GetParam().radixItems;
         std::string error;
         prims_ = GpuPrimitives::create(error, options);
         ASSERT_TRUE(prims_) << error;
@@ -356,7 +365,15 @@ INSTANTIATE_TEST_SUITE_P(Gl45, Primitives,
                                          // Single pass: with P from the GPU (2^22 included), and rounds of
                                          // 3 tiles on the shared-memory scan, so that the edge sizes reuse
                                          // every look-back set several times.
-                                         Config{0, false, 8, 0, true, true}, Config{3, true, 8, 0, false, true}),
+                                         Config{0, false, 8, 0, true, true}, Config{3, true, 8, 0, false, true},
+                                         // Both rankings of the radix passes whatever the GPU (on llvmpipe
+                                         // the multi-split's lanes are threads exchanging through shared
+                                         // memory), with tiles of 256 x 12 and 256 x 4 (3 chunks of 3 tiles
+                                         // at 4: every tile edge of the small sizes).
+                                         Config{0, false, 8, 0, true, false, RadixRanking::Rounds, 12},
+                                         Config{3, true, 4, 0, false, false, RadixRanking::Rounds},
+                                         Config{0, false, 8, 0, true, false, RadixRanking::MultiSplit},
+                                         Config{3, true, 8, 0, false, false, RadixRanking::MultiSplit, 4}),
                          configName);
 
 // 2^26 elements: beyond llvmpipe's 128 MiB SSBO limit (2^25 u32), so disabled here; on the GPU machine:
@@ -390,11 +407,19 @@ TEST(PrimitivesHuge, DISABLED_Scan_Compact_Sort_2e26) {
         ASSERT_EQ(m, kept.size()) << how;
         expectEqual(download(bout, m), kept, "compact 2^26" + how);
     }
-    Buffer bk = upload(keys), bv = upload(iota(n));
-    prims->radixSort(bk, &bv, uint32_t(n));
+    // The radix sort with both rankings: the multi-split (the default where subgroups carry it) and the
+    // 4-bit rounds.
     std::vector<uint32_t> order = iota(n);
     std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return keys[a] < keys[b]; });
-    expectEqual(download(bv, n), order, "sort 2^26 values");
+    for (RadixRanking ranking : {RadixRanking::MultiSplit, RadixRanking::Rounds}) {
+        PrimitivesOptions options;
+        options.radixRanking = ranking;
+        auto sorter = GpuPrimitives::create(error, options);
+        ASSERT_TRUE(sorter) << error;
+        Buffer bk = upload(keys), bv = upload(iota(n));
+        sorter->radixSort(bk, &bv, uint32_t(n));
+        expectEqual(download(bv, n), order, "sort 2^26 values (" + sorter->radixRanking() + ")");
+    }
 }
 
 }  // namespace

@@ -38,11 +38,20 @@
 #define SINGLE_PASS 0
 #endif
 
+// KERNEL_RADIX_MULTISPLIT: the multi-split's lanes are subgroup invocations (ballots, shuffles), else
+// 32 threads exchanging through shared memory.
+#ifndef MATCH_SUBGROUP
+#define MATCH_SUBGROUP 0
+#endif
+
 #if USE_SUBGROUP
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_arithmetic : require
 #extension GL_KHR_shader_subgroup_ballot : require
 #extension GL_KHR_shader_subgroup_vote : require
+#endif
+#if MATCH_SUBGROUP
+#extension GL_KHR_shader_subgroup_shuffle : require
 #endif
 
 #define KERNEL_REDUCE 1
@@ -52,6 +61,7 @@
 #define KERNEL_RADIX_SCATTER 5
 #define KERNEL_SEG_REDUCE 6
 #define KERNEL_SEG_FIXUP 7
+#define KERNEL_RADIX_MULTISPLIT 8
 
 // Predicates (PRED): which elements are "valid" (kept by compaction, put first by split).
 #define PRED_FLAGS 0    // flags[i] != 0 (flag buffer at binding 5)
@@ -739,6 +749,173 @@ void main() {
             if ((endMask & (1u << j)) != 0u) {
                 uint q = j * WG + t;
                 sBase[dq[j]] += q + 1u - sStart[dq[j]];
+            }
+        }
+    }
+}
+
+// ===================================================================================================
+#elif KERNEL == KERNEL_RADIX_MULTISPLIT
+// Step 3 of one radix pass, ranked by warp-level multi-split instead of KERNEL_RADIX_SCATTER's 4-bit
+// rounds: one pass over the tile ranks all 8 digit bits at once. Warp w owns the tile's w-th run of
+// LANES * ITEMS keys, and its lane l holds items j * LANES + l of that run ("warp-striped"), so the
+// order (warp, item, lane) is input order. For item j, the lanes holding the same digit find each other
+// (one ballot per digit bit), and a key's rank in its warp is the count of its digit in the warp's
+// earlier items (per-warp counters in shared memory: the group's lowest lane adds the group's size with
+// one atomic and hands the old count to the others by shuffle) plus the same-digit lanes below it. A
+// scan of the per-warp counts, warp-major inside each digit and then over digits, turns that into the
+// key's rank in the tile, stably. Without subgroups the same code runs on 32-thread "warps" of the
+// workgroup, the lane exchange done in shared memory.
+#define RADIX 256
+#ifndef LANES
+#define LANES 32
+#endif
+#if MATCH_SUBGROUP && !USE_SUBGROUP
+#error "MATCH_SUBGROUP needs USE_SUBGROUP"
+#endif
+#if (WG % LANES) != 0 || LANES > 32 || (RADIX % WG) != 0
+#error "LANES must divide WG and be <= 32 (one ballot word); WG must divide RADIX"
+#endif
+#define WARPS (WG / LANES)
+#define WARP_KEYS (LANES * ITEMS)
+#define DIGITS_PER_THREAD (RADIX / WG)
+#if HAS_VALUES
+#define STAGE_WORDS (2 * TILE)
+#else
+#define STAGE_WORDS TILE
+#endif
+shared uint sHist[WARPS * RADIX];  // per warp: digit counts of its earlier items, then its offsets
+shared uint sStage[STAGE_WORDS];   // the tile sorted by digit (keys, then values)
+shared uint sBase[RADIX];          // next output slot of each digit for this workgroup
+shared uint sShift[RADIX];         // output slot - tile slot for each digit of this tile
+
+#if MATCH_SUBGROUP
+uint warpId() { return gl_SubgroupID; }
+uint laneId() { return gl_SubgroupInvocationID; }
+#else
+uint warpId() { return gl_LocalInvocationID.x / LANES; }
+uint laneId() { return gl_LocalInvocationID.x % LANES; }
+#endif
+
+// ranks[j] = position of item j in the tile stably sorted by the digit (key >> uShift) & mask. sHist is
+// zero on entry (and left for the caller to clear); sShift holds each digit's output slot minus its first
+// slot in the sorted tile, and sBase has advanced past the tile.
+void rankTile(uint k[ITEMS], uint mask, out uint ranks[ITEMS]) {
+    uint t = gl_LocalInvocationID.x;
+    uint lane = laneId();
+    uint hist = warpId() * RADIX;
+    uint below = (1u << lane) - 1u;
+    for (uint j = 0u; j < ITEMS; ++j) {
+        uint d = (k[j] >> uShift) & mask;
+#if MATCH_SUBGROUP
+        // The lanes of this warp holding digit d. (GL_NV_shader_subgroup_partitioned's subgroupPartitionNV
+        // gives the same mask in one call, but the sort took 10 % longer on an H100: README.)
+        uint peers = LANES == 32 ? 0xffffffffu : (1u << LANES) - 1u;
+        for (uint b = 0u; b < uDigitBits; ++b) {
+            bool set = ((d >> b) & 1u) != 0u;
+            uint ballot = subgroupBallot(set).x;
+            peers &= set ? ballot : ~ballot;
+        }
+        // The group's lowest lane advances the counter and hands the old count to the others. (Every
+        // lane reading it, then the lowest storing it between two subgroupBarrier()s: the sort took 2.3x
+        // as long on an H100.) The shuffle also keeps the next item's atomics behind this one's.
+        uint leader = uint(findLSB(peers));
+        uint old = 0u;
+        if (lane == leader) old = atomicAdd(sHist[hist + d], uint(bitCount(peers)));
+        uint before = subgroupShuffle(old, leader);
+#else
+        // The lane exchange in shared memory (sScanA is free outside blockExclusiveScan). The first
+        // barrier also orders the previous item's counter stores before this item's reads.
+        barrier();
+        sScanA[t] = d;
+        uint before = sHist[hist + d];
+        barrier();
+        uint peers = 0u;
+        uint first = t - lane;
+        for (uint l = 0u; l < LANES; ++l) peers |= (sScanA[first + l] == d ? 1u : 0u) << l;
+        if ((peers & below) == 0u) sHist[hist + d] = before + uint(bitCount(peers));
+#endif
+        ranks[j] = before + uint(bitCount(peers & below));
+    }
+    barrier();
+    // Digit d's count in warp w becomes the count in warps before w (each thread walks its own digits
+    // down the warps), then the digits' totals are scanned into their first slots in the sorted tile.
+    uint digitCount[DIGITS_PER_THREAD];
+    uint sum = 0u;
+    for (uint i = 0u; i < DIGITS_PER_THREAD; ++i) {
+        uint d = t * DIGITS_PER_THREAD + i;
+        uint c = 0u;
+        for (uint w = 0u; w < WARPS; ++w) {
+            uint x = sHist[w * RADIX + d];
+            sHist[w * RADIX + d] = c;
+            c += x;
+        }
+        digitCount[i] = c;
+        sum += c;
+    }
+    uint total;
+    uint start = blockExclusiveScan(sum, total);
+    for (uint i = 0u; i < DIGITS_PER_THREAD; ++i) {
+        uint d = t * DIGITS_PER_THREAD + i;
+        // Warp w's offset for d: the digit's first slot in the tile plus its count in the warps before.
+        for (uint w = 0u; w < WARPS; ++w) sHist[w * RADIX + d] += start;
+        sShift[d] = sBase[d] - start;
+        sBase[d] += digitCount[i];
+        start += digitCount[i];
+    }
+    barrier();
+    for (uint j = 0u; j < ITEMS; ++j) ranks[j] += sHist[hist + ((k[j] >> uShift) & mask)];
+}
+
+// Warp-striped loads: item j of this thread is element first + warp * WARP_KEYS + j * LANES + lane.
+uint stripedIndex(uint first, uint j) { return first + warpId() * WARP_KEYS + j * LANES + laneId(); }
+
+void main() {
+    uint g = gl_WorkGroupID.x;
+    uint t = gl_LocalInvocationID.x;
+    uint t0 = g * uChunkTiles;
+    uint t1 = min(t0 + uChunkTiles, numTiles());
+    uint digits = 1u << uDigitBits;
+    uint mask = digits - 1u;
+    for (uint d = t; d < RADIX; d += WG) sBase[d] = d < digits ? partials[d * uNumGroups + g] : 0u;
+    for (uint i = t; i < WARPS * RADIX; i += WG) sHist[i] = 0u;
+    for (uint tile = t0; tile < t1; ++tile) {
+        uint first = tile * TILE;
+        uint tileCount = min(uint(TILE), uN - first);
+        uint k[ITEMS];
+#if HAS_VALUES
+        uint v[ITEMS];
+#endif
+        // Padding keys have every bit set: the highest digit, after every real key of it in input order.
+        for (uint j = 0u; j < ITEMS; ++j) {
+            uint i = stripedIndex(first, j);
+            k[j] = i < uN ? inKeys[i] : 0xffffffffu;
+#if HAS_VALUES
+            v[j] = i < uN ? inVals[i] : 0u;
+#endif
+        }
+        barrier();  // the previous tile's reads of sStage and sShift, and the clearing of sHist, are done
+        uint ranks[ITEMS];
+        rankTile(k, mask, ranks);
+        for (uint j = 0u; j < ITEMS; ++j) {
+            sStage[ranks[j]] = k[j];
+#if HAS_VALUES
+            sStage[TILE + ranks[j]] = v[j];
+#endif
+        }
+        barrier();
+        for (uint i = t; i < WARPS * RADIX; i += WG) sHist[i] = 0u;
+        // Element q of the sorted tile goes to base[d] + (q - start[d]): each digit's run is a
+        // consecutive, coalesced store.
+        for (uint j = 0u; j < ITEMS; ++j) {
+            uint q = j * WG + t;
+            if (q < tileCount) {
+                uint key = sStage[q];
+                uint dst = sShift[(key >> uShift) & mask] + q;
+                outKeys[dst] = key;
+#if HAS_VALUES
+                outVals[dst] = sStage[TILE + q];
+#endif
             }
         }
     }
