@@ -36,7 +36,7 @@ constexpr uint32_t kModeCarry = 8;
 constexpr uint32_t kModeSumBase = 16;
 
 // The single pass's look-back words (primitives.comp, SINGLE_PASS): 8 words of counters and the total,
-// then LB_SETS sets of a status, an aggregate and an inclusive prefix per workgroup of a round.
+// then LB_SETS sets of one 64-bit descriptor (status and value) per workgroup of a round.
 constexpr uint32_t kLookBackSets = 4;
 constexpr uint32_t kLookBackTotal = 1 + kLookBackSets;
 constexpr uint32_t kLookBackHeader = 8;
@@ -147,6 +147,11 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
     if (p->singlePass_ && renderer != nullptr && std::strstr(renderer, "llvmpipe") != nullptr &&
         (lpThreads == nullptr || std::strcmp(lpThreads, "1") != 0)) {
         lw::log::warn("GpuPrimitives: the single pass needs LP_NUM_THREADS=1 on llvmpipe; using Paper I's steps");
+        p->singlePass_ = false;
+    }
+    // Its look-back descriptors are 64-bit words.
+    if (p->singlePass_ && !gl::currentHasExtension("GL_ARB_gpu_shader_int64")) {
+        lw::log::warn("GpuPrimitives: the single pass needs GL_ARB_gpu_shader_int64; using Paper I's steps");
         p->singlePass_ = false;
     }
     // Slices are whole tiles, so a slice's first element keeps the 16-byte alignment of the vector loads;
@@ -331,16 +336,15 @@ size_t GpuPrimitives::partialsFor(const Plan& p) { return (2 * size_t(p.groups) 
 uint32_t GpuPrimitives::singlePassGroups(uint32_t n) const { return std::min(std::max(divUp(n, wg_ * items_), 1u), maxGroups_); }
 
 size_t GpuPrimitives::lookBackBytes(uint32_t groups) {
-    return (kLookBackHeader + 3 * size_t(kLookBackSets) * groups) * kElementBytes;
+    return (kLookBackHeader + 2 * size_t(kLookBackSets) * groups) * kElementBytes;
 }
 
 void GpuPrimitives::dispatchSinglePass(const gl::Program& prog, uint32_t n, uint32_t mode) {
     const uint32_t groups = singlePassGroups(n);
     ensure(partials_, partialsBytes_, lookBackBytes(groups));
-    // The counters and the status words start at zero; the values are written before they are read.
-    glClearNamedBufferSubData(partials_.handle(), GL_R32UI, 0,
-                              GLsizeiptr(kLookBackHeader + kLookBackSets * groups) * GLsizeiptr(kElementBytes),
-                              GL_RED_INTEGER, GL_UNSIGNED_INT, nullptr);
+    // The counters and the descriptors (their status) start at zero.
+    glClearNamedBufferSubData(partials_.handle(), GL_R32UI, 0, GLsizeiptr(lookBackBytes(groups)), GL_RED_INTEGER,
+                              GL_UNSIGNED_INT, nullptr);
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 7, partials_.handle());
     dispatch(prog, Plan{groups, 0}, n, 0, mode, 0, 0, groups);
 }

@@ -218,9 +218,9 @@ TEST_P(Primitives, DescribesItself) {
     std::printf("GpuPrimitives: %s\n", prims_->description().c_str());
     EXPECT_GE(prims_->maxElements(), 1u << 20);
     // O(P) temporaries for everything but the sort's ping-pong buffers: the three steps keep two words
-    // per workgroup, the single pass three in each of its four look-back sets.
+    // per workgroup, the single pass two (one 64-bit descriptor) in each of its four look-back sets.
     const size_t p = prims_->maxWorkgroups();
-    const size_t bound = GetParam().singlePass ? (12 * p + 8) * 4 : (2 * p + 2) * 4;
+    const size_t bound = GetParam().singlePass ? (8 * p + 8) * 4 : (2 * p + 2) * 4;
     EXPECT_LE(prims_->temporaryBytes(GpuPrimitives::Op::Scan, 1u << 24), bound);
     EXPECT_LE(prims_->temporaryBytes(GpuPrimitives::Op::Compact, 1u << 24), bound);
     EXPECT_GE(prims_->temporaryBytes(GpuPrimitives::Op::RadixSortWithValues, 1u << 24), size_t(8) << 24);

@@ -53,6 +53,9 @@
 #if MATCH_SUBGROUP
 #extension GL_KHR_shader_subgroup_shuffle : require
 #endif
+#if SINGLE_PASS
+#extension GL_ARB_gpu_shader_int64 : require
+#endif
 
 #define KERNEL_REDUCE 1
 #define KERNEL_SCAN 2
@@ -260,21 +263,23 @@ void loadPred(uint first, out uint p[ITEMS]) {
 uint numTiles() { return (uN + (TILE - 1u)) / TILE; }
 
 #if SINGLE_PASS
-// Look-back words (zeroed by the caller before each dispatch, but for the values): [0] the tile counter,
-// [1, 1 + LB_SETS) tiles done per set (cumulative over the rounds that use it), [LB_TOTAL] the grand total
-// (written by the last tile), then LB_SETS sets of uNumGroups status words (round tag << 2 | status),
-// then as many aggregates and as many inclusive prefixes.
+// Look-back words (zeroed by the caller before each dispatch): [0] the tile counter, [1, 1 + LB_SETS)
+// tiles done per set (cumulative over the rounds that use it), [LB_TOTAL] the grand total (written by the
+// last tile), then from word 8 on LB_SETS sets of uNumGroups 64-bit descriptors: the status (round tag
+// << 2 | status) in the high half, the tile's aggregate or inclusive prefix in the low half. One 64-bit
+// store publishes both at once, so a reader needs one load per predecessor and neither side a fence
+// between a value and the status that announces it (a status word and a value apart cost two round
+// trips and a fence: compaction of 2^25 took 1.36x as long on an H200, README).
 layout(std430, binding = 7) coherent volatile buffer Lookback { uint lb[]; };
+layout(std430, binding = 7) coherent volatile buffer Lookback64 { uint64_t lb64[]; };
 #define LB_TOTAL (1u + LB_SETS)
-#define LB_STATUS 8u
+#define LB_DESCRIPTORS 4u  // in 64-bit words: after the 8 header words
 #define ST_AGGREGATE 1u
 #define ST_INCLUSIVE 2u
 shared uint sTile;
 shared uint sTileBase;
 
-uint lbStatus(uint set, uint slot) { return LB_STATUS + set * uNumGroups + slot; }
-uint lbAggregate(uint set, uint slot) { return LB_STATUS + (LB_SETS + set) * uNumGroups + slot; }
-uint lbInclusive(uint set, uint slot) { return LB_STATUS + (2u * LB_SETS + set) * uNumGroups + slot; }
+uint lbDescriptor(uint set, uint slot) { return LB_DESCRIPTORS + set * uNumGroups + slot; }
 // Round q is done when every one of its tiles has finished its look-back.
 bool roundDone(uint q) { return lb[1u + q % LB_SETS] >= uNumGroups * (q / LB_SETS + 1u); }
 
@@ -296,31 +301,23 @@ uint takeTile() {
     return sTile;
 }
 
-// Look-back words are volatile: every read in a wait goes to memory (coherent: past the SM's cache), and
-// a value is read only after the status that announces it, with a barrier between, as it was written.
+// Look-back words are volatile: every read in a wait goes to memory (coherent: past the SM's cache).
 void publish(uint set, uint slot, uint tag, uint status, uint value) {
-    lb[status == ST_INCLUSIVE ? lbInclusive(set, slot) : lbAggregate(set, slot)] = value;
-    memoryBarrierBuffer();  // the value before the status that announces it
-    lb[lbStatus(set, slot)] = tag | status;
+    lb64[lbDescriptor(set, slot)] = packUint2x32(uvec2(value, tag | status));
 }
 
-// Waits until tile j (round rj) has published; at `lowest` (the first tile of the previous round) the
-// wait is for its inclusive prefix, so that no look-back reaches two rounds back.
-uint waitStatus(uint j, uint lowest) {
+// Waits until tile j (round rj) has published and returns its descriptor (x: value, y: status); at
+// `lowest` (the first tile of the previous round) the wait is for its inclusive prefix, so that no
+// look-back reaches two rounds back.
+uvec2 waitPublished(uint j, uint lowest) {
     uint rj = j / uNumGroups;
     uint want = (rj + 1u) << 2;
-    uint at = lbStatus(rj % LB_SETS, j - rj * uNumGroups);
-    uint st;
+    uint at = lbDescriptor(rj % LB_SETS, j - rj * uNumGroups);
+    uvec2 d;
     do {
-        st = lb[at];
-    } while ((st & ~3u) != want || (j == lowest && (st & 3u) != ST_INCLUSIVE));
-    return st;
-}
-
-// The value tile j published with status st.
-uint publishedValue(uint j, uint st) {
-    uint rj = j / uNumGroups, sj = j - rj * uNumGroups, setj = rj % LB_SETS;
-    return lb[(st & 3u) == ST_INCLUSIVE ? lbInclusive(setj, sj) : lbAggregate(setj, sj)];
+        d = unpackUint2x32(lb64[at]);
+    } while ((d.y & ~3u) != want || (j == lowest && (d.y & 3u) != ST_INCLUSIVE));
+    return d;
 }
 
 // Thread 0 (or lane 0 of subgroup 0) ends a tile's look-back: its inclusive prefix, the grand total
@@ -348,10 +345,9 @@ uint lookBack(uint tile, uint aggregate) {
         publish(r % LB_SETS, tile - r * uNumGroups, (r + 1u) << 2, ST_AGGREGATE, aggregate);
         uint lowest = lowestLookedAt(tile);
         for (uint j = tile - 1u;; --j) {
-            uint st = waitStatus(j, lowest);
-            memoryBarrierBuffer();
-            prefix += publishedValue(j, st);
-            if ((st & 3u) == ST_INCLUSIVE) break;
+            uvec2 d = waitPublished(j, lowest);
+            prefix += d.x;
+            if ((d.y & 3u) == ST_INCLUSIVE) break;
         }
     }
     finishLookBack(tile, prefix, aggregate);
@@ -372,13 +368,12 @@ uint lookBackSubgroup(uint tile, uint aggregate) {
         for (uint j0 = tile - 1u;; j0 -= gl_SubgroupSize) {
             bool present = j0 >= lowest + lane;  // tile j0 - lane exists and is not past `lowest`
             uint j = j0 - lane;
-            uint st = present ? waitStatus(j, lowest) : 0u;
-            memoryBarrierBuffer();
-            bool inclusive = present && (st & 3u) == ST_INCLUSIVE;
+            uvec2 d = present ? waitPublished(j, lowest) : uvec2(0u);
+            bool inclusive = present && (d.y & 3u) == ST_INCLUSIVE;
             // A window that stops short of a full subgroup holds `lowest`, whose status is inclusive.
             bool found = subgroupAny(inclusive);
             uint nearest = subgroupBallotFindLSB(subgroupBallot(inclusive));
-            prefix += subgroupAdd(present && (!found || lane <= nearest) ? publishedValue(j, st) : 0u);
+            prefix += subgroupAdd(present && (!found || lane <= nearest) ? d.x : 0u);
             if (found) break;
         }
     }
