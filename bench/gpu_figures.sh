@@ -152,6 +152,10 @@ step primitives 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-lo
 step primitives_three_steps 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5 --ops compact,scan,sort --gpu-input --three-steps
 # Scan and compaction in one pass with decoupled look-back, beside them.
 step primitives_single_pass 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5 --ops compact,scan --gpu-input --single-pass
+# The radix sort's two rankings (the multi-split is the default where subgroups carry it) and the time of
+# each kernel of it.
+step primitives_sort_rankings 90 bash -c '"$0" "$@" --ranking multi-split && "$0" "$@" --ranking rounds' \
+  "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5 --ops sort,sortkv --gpu-input --pass-times
 # What GL compute streams in the primitives' own access patterns: their yardstick (the copy row runs on a
 # copy engine on NVIDIA).
 [ -x "$bin/gl45_bandwidth_bench" ] && step bandwidth 60 "$bin/gl45_bandwidth_bench" --min-log2 "${logs[1]}" --max-log2 "${logs[1]}" --runs 5 --workgroups 1056
