@@ -368,13 +368,41 @@ INSTANTIATE_TEST_SUITE_P(Gl45, Primitives,
                                          Config{0, false, 8, 0, true, true}, Config{3, true, 8, 0, false, true},
                                          // Both rankings of the radix passes whatever the GPU (on llvmpipe
                                          // the multi-split's lanes are threads exchanging through shared
-                                         // memory), with tiles of 256 x 12 and 256 x 4 (3 chunks of 3 tiles
-                                         // at 4: every tile edge of the small sizes).
+                                         // memory), with tiles of 256 x 12 and 256 x 4 too: the edge sizes'
+                                         // multiples of 2,048 fall on their tile edges as well.
                                          Config{0, false, 8, 0, true, false, RadixRanking::Rounds, 12},
                                          Config{3, true, 4, 0, false, false, RadixRanking::Rounds},
                                          Config{0, false, 8, 0, true, false, RadixRanking::MultiSplit},
                                          Config{3, true, 8, 0, false, false, RadixRanking::MultiSplit, 4}),
                          configName);
+
+// The benchmarks' per-kernel times: every dispatch of a sort, by kernel, and nothing left after a take.
+TEST(PrimitivesPassTimes, NameEachKernelOfASort) {
+    ASSERT_NE(context(), nullptr);
+    ASSERT_TRUE(context()->makeCurrent());
+    for (RadixRanking ranking : {RadixRanking::MultiSplit, RadixRanking::Rounds}) {
+        PrimitivesOptions options;
+        options.radixRanking = ranking;
+        std::string error;
+        auto prims = GpuPrimitives::create(error, options);
+        ASSERT_TRUE(prims) << error;
+        Buffer keys = upload(randomKeys(5000, 41));
+        prims->setPassTiming(true);
+        prims->radixSort(keys, nullptr, 5000);
+        prims->setPassTiming(false);
+        const auto times = prims->takePassTimes();
+        std::vector<std::string> names;
+        for (const auto& [name, ms] : times) {
+            names.push_back(name);
+            EXPECT_GE(ms, 0.0) << name;
+        }
+        const std::string scatter = ranking == RadixRanking::MultiSplit ? "radix multi-split" : "radix 4-bit rounds";
+        EXPECT_EQ(names, (std::vector<std::string>{"radix count", "count", "scan", scatter}));
+        EXPECT_TRUE(prims->takePassTimes().empty());
+        prims->radixSort(keys, nullptr, 5000);  // timing off: nothing recorded
+        EXPECT_TRUE(prims->takePassTimes().empty());
+    }
+}
 
 // 2^26 elements: beyond llvmpipe's 128 MiB SSBO limit (2^25 u32), so disabled here; on the GPU machine:
 //   ./gl45_primitives_test --gtest_also_run_disabled_tests --gtest_filter='*Huge*'
