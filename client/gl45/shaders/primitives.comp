@@ -4,9 +4,9 @@
 // Every operation is three steps: (1) each workgroup counts/reduces its chunk (KERNEL_REDUCE,
 // KERNEL_RADIX_COUNT), (2) one small scan over the P per-workgroup totals (KERNEL_SCAN with P = 1, run
 // in place), (3) each workgroup writes its chunk to the offsets of step 2 (KERNEL_SCAN, KERNEL_SPLIT,
-// KERNEL_RADIX_SCATTER, KERNEL_SEG_REDUCE). Temporary storage is O(P), and all outputs keep input order
-// (stable), which the radix sort relies on. Scan and compaction also have a single pass (SINGLE_PASS,
-// below) that reads the input once.
+// KERNEL_RADIX_MULTISPLIT or KERNEL_RADIX_SCATTER, KERNEL_SEG_REDUCE). Temporary storage is O(P), and all
+// outputs keep input order (stable), which the radix sort relies on. Scan and compaction also have a
+// single pass (SINGLE_PASS, below) that reads the input once.
 //
 // gpu_primitives.cpp inserts its #defines right after the #version line; the defaults below are only
 // there so that glslangValidator can check the file on its own.
