@@ -216,7 +216,6 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
         GLint features = 0;
         glGetIntegerv(kSubgroupFeatures, &features);
         p->matchSubgroup_ = (features & kSubgroupFeatureShuffle) != 0;
-        if (p->matchSubgroup_) p->lanes_ = p->subgroupSize_;
     }
     // (After the scans' compile check: a subgroup variant that failed there takes the threads instead.)
     p->multiSplit_ = options.radixRanking == RadixRanking::MultiSplit ||
@@ -229,7 +228,7 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
     // multi-split on 32-lane subgroups, 28 KiB with the rounds; ITEMS = 8: 28 / 20.5 KiB.
     const size_t stageWords = 2 * size_t(kWorkgroupSize) * p->radixItems_;
     const size_t scatterWords =
-        (p->multiSplit_ ? stageWords + kWorkgroupSize / p->lanes_ * kMaxRadix
+        (p->multiSplit_ ? stageWords + kWorkgroupSize / p->lanes() * kMaxRadix
                         : std::max(stageWords, size_t(16 * kWorkgroupSize + kWorkgroupSize / 2))) +
         4 * kMaxRadix;
     if (p->radixItems_ % 4 != 0 || p->radixItems_ > 32 || scatterWords * kElementBytes > size_t(sharedBytes)) {
@@ -283,7 +282,7 @@ std::vector<std::pair<std::string, double>> GpuPrimitives::takePassTimes() {
 std::string GpuPrimitives::radixRanking() const {
     const std::string tiles = fmt::format("tiles {}x{}, P <= {}", wg_, radixItems_, radixGroups_);
     if (!multiSplit_) return "4-bit rounds, " + tiles;
-    if (matchSubgroup_) return fmt::format("multi-split, ballots ({}-lane subgroups), {}", lanes_, tiles);
+    if (matchSubgroup_) return fmt::format("multi-split, ballots ({}-lane subgroups), {}", lanes(), tiles);
     return "multi-split, lanes exchanged in shared memory, " + tiles;
 }
 
@@ -310,7 +309,7 @@ const gl::Program& GpuPrimitives::program(int kernel, int pred, bool values, boo
                     "#define HAS_VALUES {}\n#define SPLIT_WRITE_INVALID {}\n#define SEG_OP {}\n#define SINGLE_PASS {}\n"
                     "#define LANES {}\n#define MATCH_SUBGROUP {}\n",
                     kernel, wg_, radixKernel ? radixItems_ : items_, useSubgroups_ ? 1 : 0, pred, values ? 1 : 0,
-                    writeInvalid ? 1 : 0, segOp, singlePass ? 1 : 0, lanes_, matchSubgroup_ ? 1 : 0);
+                    writeInvalid ? 1 : 0, segOp, singlePass ? 1 : 0, lanes(), matchSubgroup_ ? 1 : 0);
     std::string error;
     gl::Program prog = gl::compileComputeProgram(withDefines(kShader_primitives_comp, defines),
                                                  fmt::format("primitives.comp[kernel {}, pred {}, values {}]",

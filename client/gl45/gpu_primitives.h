@@ -178,6 +178,8 @@ private:
     Plan plan(uint32_t n) const { return plan(n, items_, maxGroups_); }
     Plan plan(uint32_t n, uint32_t items, uint32_t maxGroups) const;
     Plan radixPlan(uint32_t n) const { return plan(n, radixItems_, radixGroups_); }
+    // The multi-split's lanes: the subgroup's where it ranks with subgroups, else 32 threads.
+    uint32_t lanes() const { return matchSubgroup_ ? subgroupSize_ : 32; }
     const gl::Program& program(int kernel, int pred = 4, bool values = false, bool writeInvalid = false,
                                int segOp = 0, bool singlePass = false);
     // Bytes of partials_ a pass of plan p uses: per-chunk totals, their scan, two totals.
@@ -222,7 +224,6 @@ private:
     bool useSubgroups_ = false;
     bool multiSplit_ = false;
     bool matchSubgroup_ = false;  // the multi-split's lanes are subgroup invocations (else 32 threads)
-    uint32_t lanes_ = 32;
     uint32_t radixItems_ = 16;   // ITEMS of the radix passes
     uint32_t radixGroups_ = 1024;  // their P at most
     uint32_t maxElements_ = 0;
