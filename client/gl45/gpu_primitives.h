@@ -72,8 +72,9 @@ struct PrimitivesOptions {
     // reused round by round (primitives.comp, SINGLE_PASS). Not Paper I's chunk walk: it relies on
     // workgroups that have started to run on while others wait for them: NVIDIA's GL does, llvmpipe only
     // with LP_NUM_THREADS=1 (elsewhere on llvmpipe the steps run instead). Overrides sliceElements and
-    // foldChunkScan for scan and compaction. Off: on an H200 it took 1.1x (2^22) to 1.5x (2^25) the time of
-    // the folded steps (README), its look-back's waits costing more than the second read saves. Needs
+    // foldChunkScan for scan and compaction. Off: on an H200, with striped tiles, its compaction took 1.1x
+    // (2^22) to 1.4x (2^27) the time of the folded steps and its scan 1.0x to 1.3x (README), its
+    // look-back's waits costing more than the second read saves. Needs
     // GL_ARB_gpu_shader_int64 (its look-back words are 64-bit), else the steps run.
     bool singlePass = false;
     // On an H100 at 2^28 keys the multi-split sorted in 12.7 ms, the rounds in 23.6 (README).

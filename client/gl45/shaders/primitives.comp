@@ -74,6 +74,15 @@
 #define PRED_NONE 4     // plain sum of key[i] (scan, reduction)
 
 #define TILE (WG * ITEMS)
+
+// Striped tiles (scan and compaction): thread t holds the uvec4s j * WG + t of its tile, j < ROWS, so
+// loads and the scan's stores are whole coalesced vectors, and each element's rank comes from scans of
+// per-row counts instead of a whole tile staged in shared memory. Shared memory sets how many
+// workgroups run at once: NVIDIA's GL gave all of an SM's workgroups about 48 KiB together, so a staged
+// tile of 256 x 16 words (16 KiB) let two run per SM. Striped, a scan needs under 1 KiB and a compaction
+// 5 KiB (one staged row), and eight run (README, "Striped tiles").
+#define STRIPED (KERNEL == KERNEL_SCAN || (KERNEL == KERNEL_SPLIT && SPLIT_WRITE_INVALID == 0))
+#define ROWS (ITEMS / 4)
 // uvec4 loads and stores need whole vectors per thread.
 #if (ITEMS % 4) != 0 || (WG % 16) != 0
 #error "ITEMS must be a multiple of 4 and WG of 16"
@@ -406,6 +415,72 @@ uint tileStart(uint tile, uint tileTotal, uint running) { return running; }
 #define END_TILE(t1) (t1)
 #endif
 
+#if STRIPED
+// The uvec4 at striped position (j, t) of the tile at `first`; past uN its words are 0.
+#define LOAD_STRIPED(dst, buf4, buf, first)                                                                \
+    if ((first) + uint(TILE) <= uN) {                                                                      \
+        for (uint j = 0u; j < ROWS; ++j) dst[j] = buf4[((first) >> 2) + j * WG + gl_LocalInvocationID.x]; \
+    } else {                                                                                               \
+        for (uint j = 0u; j < ROWS; ++j) {                                                                 \
+            uint i = (first) + 4u * (j * WG + gl_LocalInvocationID.x);                                     \
+            dst[j] = uvec4(i < uN ? buf[i] : 0u, i + 1u < uN ? buf[i + 1u] : 0u,                           \
+                           i + 2u < uN ? buf[i + 2u] : 0u, i + 3u < uN ? buf[i + 3u] : 0u);                \
+        }                                                                                                  \
+    }
+
+// 1 where element (j, t, c) of the tile at `first` exists.
+uvec4 inRange4(uint first, uint j) {
+    uint i = first + 4u * (j * WG + gl_LocalInvocationID.x);
+    return uvec4(lessThan(uvec4(i) + uvec4(0u, 1u, 2u, 3u), uvec4(uN)));
+}
+
+// The tile's elements are in input order row by row (j), then by thread, then by component; c[j] is
+// this thread's count (or sum) in row j. off[j] becomes the tile-relative start of this thread's part
+// of row j: each subgroup scans its rows, and subgroup 0 scans the ROWS x gl_NumSubgroups row totals.
+// Returns the tile's total. Must be reached by the whole workgroup.
+shared uint sRows[ROWS * (WG / 16)];
+shared uint sRowsTotal;
+uint stripedOffsets(uint c[ROWS], out uint off[ROWS], out uint rowStart[ROWS]) {
+#if USE_SUBGROUP
+    uint w = gl_SubgroupID, nw = gl_NumSubgroups;
+    barrier();  // the previous tile's readers of sRows are done
+    for (uint j = 0u; j < ROWS; ++j) {
+        off[j] = subgroupExclusiveAdd(c[j]);
+        uint total = subgroupAdd(c[j]);
+        if (subgroupElect()) sRows[j * nw + w] = total;
+    }
+    barrier();
+    if (w == 0u) {
+        uint carry = 0u;
+        for (uint b = 0u; b < ROWS * nw; b += gl_SubgroupSize) {
+            uint i = b + gl_SubgroupInvocationID;
+            uint v = i < ROWS * nw ? sRows[i] : 0u;
+            uint e = subgroupExclusiveAdd(v);
+            if (i < ROWS * nw) sRows[i] = carry + e;
+            carry += subgroupAdd(v);
+        }
+        if (subgroupElect()) sRowsTotal = carry;
+    }
+    barrier();
+    for (uint j = 0u; j < ROWS; ++j) {
+        off[j] += sRows[j * nw + w];
+        rowStart[j] = sRows[j * nw];
+    }
+    return sRowsTotal;
+#else
+    // One workgroup scan per row (its first barrier also ends the previous tile's reads).
+    uint rowBase = 0u;
+    for (uint j = 0u; j < ROWS; ++j) {
+        uint total;
+        off[j] = blockExclusiveScan(c[j], total) + rowBase;
+        rowStart[j] = rowBase;
+        rowBase += total;
+    }
+    return rowBase;
+#endif
+}
+#endif
+
 // ===================================================================================================
 #if KERNEL == KERNEL_REDUCE
 // Step 1: partials[g] = sum (or count of valid elements) over chunk g.
@@ -432,12 +507,9 @@ void main() {
 // MODE_CARRY step 2 starts from the total it wrote for the slice before, so step 3's chunk starts, and
 // the new total, count from the start of the whole input (every thread reads it before the loop's
 // barriers, thread 0 overwrites it after them).
-// The scanned tile goes out through shared memory, consecutive threads on consecutive words: each
-// thread's own ITEMS words are 16 words apart from its neighbour's, and stores in that pattern ran at
-// two thirds of a coalesced copy's bandwidth on an H100 (gl45_bandwidth_bench, "blocked" copy), while
-// the same loads cost next to nothing.
-#define SCAN_PADDED(e) ((e) + ((e) >> 5))  // one pad word per 32: both the row and the column walk are free of bank conflicts
-shared uint sOut[SCAN_PADDED(TILE)];
+// Tiles are striped: a thread writes back the uvec4s it read, so stores are as coalesced as the loads.
+// (A blocked layout, each thread on ITEMS consecutive words, needed the tile staged in shared memory:
+// its stores, 16 words apart from the neighbour's, ran at two thirds of a copy's bandwidth on an H100.)
 void main() {
     uint g = gl_WorkGroupID.x;
     uint t = gl_LocalInvocationID.x;
@@ -448,27 +520,28 @@ void main() {
                    : (uMode & MODE_CARRY) != 0u    ? partials[uCarryIndex]
                                                    : 0u;
     bool inclusive = (uMode & MODE_INCLUSIVE) != 0u;
+    // Each thread writes the vectors it read, so the in-place step 2 stays correct.
     for (uint tile = FIRST_TILE(t0); tile < END_TILE(t1); tile = NEXT_TILE(tile)) {
-        uint k[ITEMS];
-        loadKeys(tile * TILE, k, 0u);
-        uint s = 0u;
-        for (uint j = 0u; j < ITEMS; ++j) s += k[j];
-        uint tileTotal;
-        uint prefix = blockExclusiveScan(s, tileTotal);
-        prefix += tileStart(tile, tileTotal, running);
-        uint o[ITEMS];
-        for (uint j = 0u; j < ITEMS; ++j) {
-            uint x = k[j];
-            o[j] = inclusive ? prefix + x : prefix;
-            prefix += x;
-        }
-        // (blockExclusiveScan's barriers also end the previous tile's reads of sOut)
-        for (uint j = 0u; j < ITEMS; ++j) sOut[SCAN_PADDED(t * ITEMS + j)] = o[j];
-        barrier();
         uint first = tile * TILE;
-        for (uint j = 0u; j < ITEMS; ++j) {
-            uint q = j * WG + t;
-            if (first + q < uN) outKeys[first + q] = sOut[SCAN_PADDED(q)];
+        uvec4 x[ROWS];
+        LOAD_STRIPED(x, inKeys4, inKeys, first)
+        uint c[ROWS], off[ROWS], rowStart[ROWS];
+        for (uint j = 0u; j < ROWS; ++j) c[j] = x[j].x + x[j].y + x[j].z + x[j].w;
+        uint tileTotal = stripedOffsets(c, off, rowStart);
+        uint base = tileStart(tile, tileTotal, running);
+        bool full = first + uint(TILE) <= uN;
+        for (uint j = 0u; j < ROWS; ++j) {
+            uvec4 v = x[j];
+            uint s = base + off[j];
+            uvec4 o = uvec4(s, s + v.x, s + v.x + v.y, s + v.x + v.y + v.z);
+            if (inclusive) o += v;
+            uint q = (first >> 2) + j * WG + t;
+            if (full) {
+                outKeys4[q] = o;
+            } else {
+                for (uint e = 0u; e < 4u; ++e)
+                    if (4u * q + e < uN) outKeys[4u * q + e] = o[e];
+            }
         }
         running += tileTotal;
     }
@@ -477,12 +550,20 @@ void main() {
 
 // ===================================================================================================
 #elif KERNEL == KERNEL_SPLIT
-// Step 3 of compaction (SPLIT_WRITE_INVALID 0) and of the 2-way split (1): each tile is reordered in
-// shared memory (valid first, then invalid, each in input order) and written out with consecutive
-// threads on consecutive addresses, so stores coalesce even at 50 % kept.
+// Step 3 of compaction (SPLIT_WRITE_INVALID 0, striped tiles) and of the 2-way split (1). Compaction
+// stages one row of kept elements at a time in shared memory, the split a whole tile (valid first, then
+// invalid, each in input order); either way the stores go out with consecutive threads on consecutive
+// addresses, so they coalesce even at 50 % kept.
+#if STRIPED
+shared uint sRowK[4 * WG];
+#if HAS_VALUES
+shared uint sRowV[4 * WG];
+#endif
+#else
 shared uint sStageK[TILE];
 #if HAS_VALUES
 shared uint sStageV[TILE];
+#endif
 #endif
 void main() {
     uint g = gl_WorkGroupID.x;
@@ -499,6 +580,56 @@ void main() {
     uint invalidBefore = min(t0 * TILE, uN) - validBefore;
     uint totalValid = partials[uTotalIndex];
 #endif
+#if STRIPED
+    // Compaction: row j's kept elements are consecutive in the output, from start + rowStart[j].
+    for (uint tile = FIRST_TILE(t0); tile < END_TILE(t1); tile = NEXT_TILE(tile)) {
+        uint first = tile * TILE;
+        uvec4 x[ROWS], keep[ROWS];
+        LOAD_STRIPED(x, inKeys4, inKeys, first)
+#if HAS_VALUES
+        uvec4 y[ROWS];
+        LOAD_STRIPED(y, inVals4, inVals, first)
+#endif
+#if PRED == PRED_FLAGS
+        LOAD_STRIPED(keep, flags4, flags, first)
+        for (uint j = 0u; j < ROWS; ++j) keep[j] = uvec4(notEqual(keep[j], uvec4(0u))) & inRange4(first, j);
+#elif PRED == PRED_NONZERO
+        for (uint j = 0u; j < ROWS; ++j) keep[j] = uvec4(notEqual(x[j], uvec4(0u))) & inRange4(first, j);
+#else
+        for (uint j = 0u; j < ROWS; ++j) keep[j] = uvec4(equal((x[j] >> uShift) & 1u, uvec4(0u))) & inRange4(first, j);
+#endif
+        uint c[ROWS], off[ROWS], rowStart[ROWS];
+        for (uint j = 0u; j < ROWS; ++j) c[j] = keep[j].x + keep[j].y + keep[j].z + keep[j].w;
+        uint tileValid = stripedOffsets(c, off, rowStart);
+        uint start = tileStart(tile, tileValid, validBefore);
+        // Row by row, the kept elements go out through shared memory, consecutive threads on
+        // consecutive words.
+        for (uint j = 0u; j < ROWS; ++j) {
+            uint at = off[j] - rowStart[j];
+            for (uint e = 0u; e < 4u; ++e) {
+                if (keep[j][e] != 0u) {
+                    sRowK[at] = x[j][e];
+#if HAS_VALUES
+                    sRowV[at] = y[j][e];
+#endif
+                    ++at;
+                }
+            }
+            barrier();
+            uint rowCount = (j + 1u < ROWS ? rowStart[j + 1u] : tileValid) - rowStart[j];
+            uint dst = start + rowStart[j];
+            for (uint q = t; q < rowCount; q += WG) {
+                outKeys[dst + q] = sRowK[q];
+#if HAS_VALUES
+                outVals[dst + q] = sRowV[q];
+#endif
+            }
+            barrier();
+        }
+        validBefore += tileValid;
+    }
+#else
+    // The 2-way split (SPLIT_WRITE_INVALID): the invalid elements go after all the valid ones.
     for (uint tile = FIRST_TILE(t0); tile < END_TILE(t1); tile = NEXT_TILE(tile)) {
         uint first = tile * TILE;
         uint k[ITEMS];
@@ -515,11 +646,7 @@ void main() {
         uint i0 = first + t * ITEMS;
         for (uint j = 0u; j < ITEMS; ++j) {
             bool inRange = i0 + j < uN;
-#if PRED == PRED_NONZERO
-            p[j] = (inRange && k[j] != 0u) ? 1u : 0u;
-#else
             p[j] = (inRange && ((k[j] >> uShift) & 1u) == 0u) ? 1u : 0u;
-#endif
         }
 #endif
         uint c = 0u;
@@ -537,7 +664,6 @@ void main() {
 #endif
                 ++rank;
             }
-#if SPLIT_WRITE_INVALID
             else if (item < tileCount) {
                 // invalid rank = items before this one minus the valid ones among them
                 uint at = tileValid + item - rank;
@@ -546,30 +672,19 @@ void main() {
                 sStageV[at] = v[j];
 #endif
             }
-#endif
         }
         barrier();
-#if SPLIT_WRITE_INVALID
-        uint outCount = tileCount;
-#else
-        uint outCount = tileValid;
-#endif
-        for (uint q = t; q < outCount; q += WG) {
-#if SPLIT_WRITE_INVALID
+        for (uint q = t; q < tileCount; q += WG) {
             uint dst = q < tileValid ? start + q : totalValid + invalidBefore + (q - tileValid);
-#else
-            uint dst = start + q;
-#endif
             outKeys[dst] = sStageK[q];
 #if HAS_VALUES
             outVals[dst] = sStageV[q];
 #endif
         }
         validBefore += tileValid;
-#if SPLIT_WRITE_INVALID
         invalidBefore += tileCount - tileValid;
-#endif
     }
+#endif
     // Folded compaction: the last chunk ends at the total kept so far.
     if ((uMode & MODE_WRITE_TOTAL) != 0u && g == uNumGroups - 1u && gl_LocalInvocationID.x == 0u)
         partials[uTotalIndex] = validBefore;
