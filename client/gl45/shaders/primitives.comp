@@ -80,7 +80,7 @@
 // per-row counts instead of a whole tile staged in shared memory. Shared memory sets how many
 // workgroups run at once: NVIDIA's GL gave all of an SM's workgroups about 48 KiB together, so a staged
 // tile of 256 x 16 words (16 KiB) let two run per SM. Striped, a scan needs under 1 KiB and a compaction
-// 5 KiB (one staged row), and eight run (README, "Striped tiles").
+// 5 KiB (one staged row), which leaves room for eight (README, "Striped tiles").
 #define STRIPED (KERNEL == KERNEL_SCAN || (KERNEL == KERNEL_SPLIT && SPLIT_WRITE_INVALID == 0))
 #define ROWS (ITEMS / 4)
 // uvec4 loads and stores need whole vectors per thread.
