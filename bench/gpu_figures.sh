@@ -48,17 +48,19 @@ fi
 summary() {
   echo "device: $(head -1 "$out/device.txt"), $(nproc) cores"
   grep -h -m1 '^context:' "$out/primitives.txt" 2>/dev/null
-  # Primitives at the largest size both ran: GL ms / CUB ms.
+  # Primitives at the largest size both ran: GL ms / CUB ms (scan and compaction from their run at that
+  # size alone, where there is one).
   awk -v top="${logs[1]}" '
     function row(line,   i, n, f, op) { n = split(line, f, " "); for (i = 1; i <= n; ++i) if (f[i] ~ /^2\^/) break;
       if (i > n || f[i] != "2^" top) return ""; op = f[1]; for (j = 2; j < i; ++j) op = op " " f[j]; ms[FILENAME, op] = f[i + 2]; ops[op] = 1 }
     { row($0) }
     END { tgt["compact 50%"] = 1.25; tgt["exclusive scan"] = 1.25; tgt["sort keys u32"] = 2.0
-      for (op in tgt) { g = ms[ARGV[1], op]; c = ms[ARGV[2], op]
+      for (op in tgt) { g = ms[ARGV[3], op] != "" ? ms[ARGV[3], op] : ms[ARGV[1], op]; c = ms[ARGV[2], op]
         if (g == "") { printf "primitives %-15s 2^%s: not measured\n", op, top; continue }
         if (c == "") printf "primitives %-15s 2^%s: %s ms (no CUB figure)   target <= %.2fx CUB\n", op, top, g, tgt[op]
         else printf "primitives %-15s 2^%s: %s ms, CUB %s ms = %.2fx   target <= %.2fx %s\n", op, top, g, c, g / c, tgt[op], (g / c <= tgt[op] ? "met" : "MISSED") } }
-  ' "$out/primitives.txt" "$([ -f "$out/cub.txt" ] && echo "$out/cub.txt" || echo /dev/null)" 2>/dev/null
+  ' "$out/primitives.txt" "$([ -f "$out/cub.txt" ] && echo "$out/cub.txt" || echo /dev/null)" \
+    "$([ -f "$out/primitives_top.txt" ] && echo "$out/primitives_top.txt" || echo /dev/null)" 2>/dev/null
   # The streaming yardstick: Paper I's chunked order with consecutive threads on consecutive vectors (at
   # sizes with no more tiles than workgroups both orders are one tile a workgroup: the bench prints those
   # as interleaved).
@@ -150,6 +152,9 @@ step primitives 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-lo
 # Paper I's three steps as written, beside the default that folds step 2 into step 3, inputs written on
 # the GPU (no upload between rows).
 step primitives_three_steps 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5 --ops compact,scan,sort --gpu-input --three-steps
+# Scan and compaction at the largest size alone, in a fresh process: after the smaller sizes in the same
+# process their 2^28 rows took up to 3.4x as long in some runs on an H200 (README, "Striped tiles").
+step primitives_top 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[1]}" --max-log2 "${logs[1]}" --runs 9 --ops compact,scan --gpu-input
 # Scan and compaction in one pass with decoupled look-back, beside them.
 step primitives_single_pass 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5 --ops compact,scan --gpu-input --single-pass
 # The radix sort's two rankings (the multi-split is the default where subgroups carry it) and the time of
