@@ -555,10 +555,10 @@ void main() {
 // invalid, each in input order); either way the stores go out with consecutive threads on consecutive
 // addresses, so they coalesce even at 50 % kept.
 #if STRIPED
-shared uint sRowK[4 * WG];
 #if HAS_VALUES
-shared uint sRowV[4 * WG];
+#error "compaction carries keys only (GpuPrimitives::compact)"
 #endif
+shared uint sRowK[4 * WG];
 #else
 shared uint sStageK[TILE];
 #if HAS_VALUES
@@ -586,17 +586,12 @@ void main() {
         uint first = tile * TILE;
         uvec4 x[ROWS], keep[ROWS];
         LOAD_STRIPED(x, inKeys4, inKeys, first)
-#if HAS_VALUES
-        uvec4 y[ROWS];
-        LOAD_STRIPED(y, inVals4, inVals, first)
-#endif
 #if PRED == PRED_FLAGS
         LOAD_STRIPED(keep, flags4, flags, first)
         for (uint j = 0u; j < ROWS; ++j) keep[j] = uvec4(notEqual(keep[j], uvec4(0u))) & inRange4(first, j);
-#elif PRED == PRED_NONZERO
-        for (uint j = 0u; j < ROWS; ++j) keep[j] = uvec4(notEqual(x[j], uvec4(0u))) & inRange4(first, j);
 #else
-        for (uint j = 0u; j < ROWS; ++j) keep[j] = uvec4(equal((x[j] >> uShift) & 1u, uvec4(0u))) & inRange4(first, j);
+        // (compaction keeps flagged or non-zero keys; the bit predicate is the 2-way split's, below)
+        for (uint j = 0u; j < ROWS; ++j) keep[j] = uvec4(notEqual(x[j], uvec4(0u))) & inRange4(first, j);
 #endif
         uint c[ROWS], off[ROWS], rowStart[ROWS];
         for (uint j = 0u; j < ROWS; ++j) c[j] = keep[j].x + keep[j].y + keep[j].z + keep[j].w;
@@ -609,21 +604,13 @@ void main() {
             for (uint e = 0u; e < 4u; ++e) {
                 if (keep[j][e] != 0u) {
                     sRowK[at] = x[j][e];
-#if HAS_VALUES
-                    sRowV[at] = y[j][e];
-#endif
                     ++at;
                 }
             }
             barrier();
             uint rowCount = (j + 1u < ROWS ? rowStart[j + 1u] : tileValid) - rowStart[j];
             uint dst = start + rowStart[j];
-            for (uint q = t; q < rowCount; q += WG) {
-                outKeys[dst + q] = sRowK[q];
-#if HAS_VALUES
-                outVals[dst + q] = sRowV[q];
-#endif
-            }
+            for (uint q = t; q < rowCount; q += WG) outKeys[dst + q] = sRowK[q];
             barrier();
         }
         validBefore += tileValid;
