@@ -84,7 +84,7 @@ Args parse(int argc, char** argv) {
             "LIST"))
         ->capture_default_str();
     app.add_option("--workgroups", a.options.maxWorkgroups, "at most P workgroups a pass (default: 8 per SM, else 1024)")->check(CLI::Range(1u, 65536u));
-    app.add_option("--items", a.options.itemsPerThread, "elements per thread per tile, a multiple of 4 (default 16, or 8)")
+    app.add_option("--items", a.options.itemsPerThread, "elements per thread per tile, a multiple of 4 (default 8)")
         ->check(CLI::IsMember({4u, 8u, 12u, 16u, 20u, 24u, 28u, 32u}));
     app.add_option("--radix-bits", a.options.radixBitsPerPass, "digit width of one radix pass")->check(CLI::IsMember({4u, 8u}))->capture_default_str();
     app.add_option("--slice-log2", a.sliceLog2,

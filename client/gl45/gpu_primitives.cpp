@@ -125,9 +125,10 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
 
     GLint sharedBytes = 0;
     glGetIntegerv(GL_MAX_COMPUTE_SHARED_MEMORY_SIZE, &sharedBytes);
-    // ITEMS = 16 where a workgroup may have 48 KiB of shared memory (NVIDIA's GL), 8 where only GL's
-    // guaranteed 32 KiB (llvmpipe); what the radix scatter needs of it is checked below.
-    p->items_ = options.itemsPerThread != 0 ? options.itemsPerThread : (sharedBytes >= 48 * 1024 ? 16u : 8u);
+    // ITEMS = 8 for scan, compaction and the reductions: on an H100 tiles of 256 x 16 made compaction 13-40 %
+    // slower than 256 x 8 from 2^22 to 2^28 (0.604 against 0.484 ms at 2^27) and the scan 1-9 % (README,
+    // "Tile size"). The radix passes take their own ITEMS (below).
+    p->items_ = options.itemsPerThread != 0 ? options.itemsPerThread : 8u;
     if (p->items_ % 4 != 0 || p->items_ > 32) {
         error = fmt::format("GpuPrimitives: itemsPerThread = {} must be a multiple of 4 and <= 32", p->items_);
         return nullptr;
@@ -221,7 +222,14 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
     p->multiSplit_ = options.radixRanking == RadixRanking::MultiSplit ||
                      (options.radixRanking == RadixRanking::Auto && p->matchSubgroup_);
     const bool tunedRadix = p->multiSplit_ && p->matchSubgroup_;
-    p->radixItems_ = options.radixItemsPerThread != 0 ? options.radixItemsPerThread : tunedRadix ? 12u : p->items_;
+    // Without the tuned multi-split, 16 where a workgroup may have 48 KiB of shared memory (NVIDIA's GL), 8
+    // where only GL's guaranteed 32 KiB (llvmpipe), or what itemsPerThread asks for; what the scatter needs
+    // of it is checked below.
+    const uint32_t untunedRadixItems =
+        options.itemsPerThread != 0 ? p->items_ : (sharedBytes >= 48 * 1024 ? 16u : 8u);
+    p->radixItems_ = options.radixItemsPerThread != 0 ? options.radixItemsPerThread
+                     : tunedRadix                      ? 12u
+                                                       : untunedRadixItems;
     // The scatter with values stages 2 * 256 * ITEMS words; the rounds' rank histogram (16 * 256 words and
     // padding) shares them, the multi-split's per-warp digit counts (256 per warp) come on top; plus
     // 2 KiB of digit bases and offsets and 1 KiB of scan scratch. ITEMS = 12: 36 KiB with the

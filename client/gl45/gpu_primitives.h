@@ -48,8 +48,8 @@ struct PrimitivesOptions {
     // P, the most workgroups (chunks) one pass uses; 0 picks it from the GPU (8 per SM where
     // GL_NV_shader_thread_group tells the SM count, else 1024).
     uint32_t maxWorkgroups = 0;
-    // Elements per thread per tile (multiple of 4, <= 32); 0 picks 16, or 8 where the GPU has less than
-    // 48 KiB of shared memory per workgroup (llvmpipe: 32 KiB).
+    // Elements per thread per tile (multiple of 4, <= 32); 0 picks 8 (faster than 16 on an H100, README
+    // "Tile size").
     uint32_t itemsPerThread = 0;
     // Digit width of one radix pass: 8 (4 passes for 32-bit keys) or 4 (8 passes).
     uint32_t radixBitsPerPass = 8;
