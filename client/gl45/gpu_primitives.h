@@ -82,8 +82,8 @@ struct PrimitivesOptions {
     // Elements per thread per tile of the radix passes (multiple of 4, <= 32) and their most workgroups;
     // 0 picks, with the subgroup multi-split, 12 and 4 * maxWorkgroups (tiles of 3,072 keys; 4,224
     // workgroups on an H100), which sorted 2^28 keys in 12.7 ms there against 14.5 with tiles of 2,048
-    // and 4,224 workgroups, 17.9 with tiles of 4,096 and 2,112 (README); elsewhere itemsPerThread and
-    // maxWorkgroups.
+    // and 4,224 workgroups, 17.9 with tiles of 4,096 and 2,112 (README); elsewhere 16 where a workgroup
+    // may have 48 KiB of shared memory, else 8 (or itemsPerThread where set), and maxWorkgroups.
     uint32_t radixItemsPerThread = 0;
     uint32_t radixWorkgroups = 0;
 };
