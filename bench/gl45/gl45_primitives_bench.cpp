@@ -98,6 +98,11 @@ Args parse(int argc, char** argv) {
     app.add_flag("--single-pass", a.options.singlePass,
                  "scan and compaction in one dispatch with decoupled look-back (PrimitivesOptions::singlePass), "
                  "reading the input once instead of twice");
+    app.add_option("--unit-tiles", a.options.singlePassUnitTiles,
+                   "tiles per look-back unit of the single pass: counted, one look-back, then walked again from L2 "
+                   "(PrimitivesOptions::singlePassUnitTiles; 1: each tile looks back for itself)")
+        ->check(CLI::Range(1, 64))
+        ->capture_default_str();
     app.add_option("--ranking", a.ranking,
                    "how radix passes rank a tile: auto (the multi-split where subgroups carry it, else rounds), "
                    "multi-split, rounds (PrimitivesOptions::radixRanking)")

@@ -140,6 +140,11 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
     p->radixBits_ = options.radixBitsPerPass;
     p->foldChunkScan_ = options.foldChunkScan;
     p->singlePass_ = options.singlePass;
+    if (options.singlePassUnitTiles < 1 || options.singlePassUnitTiles > 64) {
+        error = fmt::format("GpuPrimitives: singlePassUnitTiles = {}, expected 1 to 64", options.singlePassUnitTiles);
+        return nullptr;
+    }
+    p->unitTiles_ = options.singlePassUnitTiles;
     // llvmpipe with more than one thread gave wrong single-pass results: read back after the dispatch,
     // tiles were missing and the look-back's done counters short of the tile count, as if the dispatch
     // had ended with workgroups still waiting on their predecessors. One thread runs it correctly.
@@ -300,7 +305,7 @@ std::string GpuPrimitives::description() const {
                        useSubgroups_ ? fmt::format("subgroup arithmetic ({} wide)", subgroupSize_)
                                      : std::string("shared-memory scan"),
                        radixBits_, radixRanking(), slice_ != 0 ? fmt::format("slices of {} elements", slice_) : "one slice",
-                       singlePass_ ? "scan and compaction in a single pass" :
+                       singlePass_ ? fmt::format("scan and compaction in a single pass (look-back units of {} tiles)", unitTiles_) :
                        foldChunkScan_ ? "step 2 folded into step 3" : "three steps", maxElements_);
 }
 
@@ -315,9 +320,9 @@ const gl::Program& GpuPrimitives::program(int kernel, int pred, bool values, boo
     const std::string defines =
         fmt::format("#define KERNEL {}\n#define WG {}\n#define ITEMS {}\n#define USE_SUBGROUP {}\n#define PRED {}\n"
                     "#define HAS_VALUES {}\n#define SPLIT_WRITE_INVALID {}\n#define SEG_OP {}\n#define SINGLE_PASS {}\n"
-                    "#define LANES {}\n#define MATCH_SUBGROUP {}\n",
+                    "#define LANES {}\n#define MATCH_SUBGROUP {}\n#define LB_TILES {}\n",
                     kernel, wg_, radixKernel ? radixItems_ : items_, useSubgroups_ ? 1 : 0, pred, values ? 1 : 0,
-                    writeInvalid ? 1 : 0, segOp, singlePass ? 1 : 0, lanes(), matchSubgroup_ ? 1 : 0);
+                    writeInvalid ? 1 : 0, segOp, singlePass ? 1 : 0, lanes(), matchSubgroup_ ? 1 : 0, unitTiles_);
     std::string error;
     gl::Program prog = gl::compileComputeProgram(withDefines(kShader_primitives_comp, defines),
                                                  fmt::format("primitives.comp[kernel {}, pred {}, values {}]",
@@ -340,7 +345,10 @@ GpuPrimitives::Plan GpuPrimitives::plan(uint32_t n, uint32_t items, uint32_t max
 
 size_t GpuPrimitives::partialsFor(const Plan& p) { return (2 * size_t(p.groups) + 2) * kElementBytes; }
 
-uint32_t GpuPrimitives::singlePassGroups(uint32_t n) const { return std::min(std::max(divUp(n, wg_ * items_), 1u), maxGroups_); }
+uint32_t GpuPrimitives::singlePassGroups(uint32_t n) const {
+    // One workgroup per look-back unit, at most P.
+    return std::min(std::max(divUp(n, wg_ * items_ * unitTiles_), 1u), maxGroups_);
+}
 
 size_t GpuPrimitives::lookBackBytes(uint32_t groups) {
     return (kLookBackHeader + 2 * size_t(kLookBackSets) * groups) * kElementBytes;

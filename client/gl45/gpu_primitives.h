@@ -72,11 +72,16 @@ struct PrimitivesOptions {
     // reused round by round (primitives.comp, SINGLE_PASS). Not Paper I's chunk walk: it relies on
     // workgroups that have started to run on while others wait for them: NVIDIA's GL does, llvmpipe only
     // with LP_NUM_THREADS=1 (elsewhere on llvmpipe the steps run instead). Overrides sliceElements and
-    // foldChunkScan for scan and compaction. Off: on an H200, with striped tiles, its compaction took 1.1x
-    // (2^22) to 1.4x (2^27) the time of the folded steps and its scan 1.0x to 1.3x (README), its
-    // look-back's waits costing more than the second read saves. Needs
-    // GL_ARB_gpu_shader_int64 (its look-back words are 64-bit), else the steps run.
+    // foldChunkScan for scan and compaction. Off: on an H100, with look-back units of 8 tiles, its
+    // compaction took 1.03x (2^25) to 1.12x (2^27) the time of the folded steps and 2x at 2^22, its scan
+    // 1.02x to 1.15x (README, "Look-back units"), its look-back's waits costing more than the second
+    // read saves. Needs GL_ARB_gpu_shader_int64 (its look-back words are 64-bit), else the steps run.
     bool singlePass = false;
+    // Tiles per look-back unit of the single pass (1 to 64): a workgroup counts its unit's tiles, looks
+    // back once for the unit's start, then walks the tiles again, their second read meant to come from
+    // L2 (primitives.comp, LB_TILES). 1: each tile looks back for itself, held in registers meanwhile,
+    // so the input is read once; on an H100 2.4x slower at 2^27 than units of 8 (README).
+    uint32_t singlePassUnitTiles = 8;
     // On an H100 at 2^28 keys the multi-split sorted in 12.7 ms, the rounds in 23.6 (README).
     RadixRanking radixRanking = RadixRanking::Auto;
     // Elements per thread per tile of the radix passes (multiple of 4, <= 32) and their most workgroups;
@@ -221,6 +226,7 @@ private:
     uint32_t slice_ = 0;
     bool foldChunkScan_ = false;
     bool singlePass_ = false;
+    uint32_t unitTiles_ = 8;  // PrimitivesOptions::singlePassUnitTiles
     uint32_t subgroupSize_ = 0;
     bool useSubgroups_ = false;
     bool multiSplit_ = false;

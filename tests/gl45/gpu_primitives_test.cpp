@@ -70,6 +70,7 @@ struct Config {
     bool singlePass = false;     // scan and compaction in one pass with decoupled look-back
     RadixRanking ranking = RadixRanking::Auto;  // how radix passes rank a tile
     uint32_t radixItems = 0;                     // their ITEMS (0: the library's choice)
+    uint32_t unitTiles = 0;                      // single pass: tiles per look-back unit (0: the library's)
 };
 
 std::string configName(const testing::TestParamInfo<Config>& info) {
@@ -80,14 +81,15 @@ std::string configName(const testing::TestParamInfo<Config>& info) {
            (info.param.ranking == RadixRanking::Rounds       ? "_rounds"
             : info.param.ranking == RadixRanking::MultiSplit ? "_multisplit"
                                                              : "") +
-           (info.param.radixItems != 0 ? "_items" + std::to_string(info.param.radixItems) : std::string());
+           (info.param.radixItems != 0 ? "_items" + std::to_string(info.param.radixItems) : std::string()) +
+           (info.param.unitTiles != 0 ? "_unit" + std::to_string(info.param.unitTiles) : std::string());
 }
 
 // Without it GoogleTest prints the struct's bytes, padding included: test names that change between runs.
 void PrintTo(const Config& c, std::ostream* os) {
     *os << "P=" << c.maxWorkgroups << (c.forceSharedMemory ? " shared" : " default") << " radix" << c.radixBits
         << " slice " << c.sliceElements << (c.foldChunkScan ? " fold" : "") << (c.singlePass ? " single" : "")
-        << " ranking " << int(c.ranking) << " radix items " << c.radixItems;
+        << " ranking " << int(c.ranking) << " radix items " << c.radixItems << " unit tiles " << c.unitTiles;
 }
 
 class Primitives : public testing::TestWithParam<Config> {
@@ -104,6 +106,7 @@ protected:
         options.singlePass = GetParam().singlePass;
         options.radixRanking = GetParam().ranking;
         options.radixItemsPerThread = GetParam().radixItems;
+        if (GetParam().unitTiles != 0) options.singlePassUnitTiles = GetParam().unitTiles;
         std::string error;
         prims_ = GpuPrimitives::create(error, options);
         ASSERT_TRUE(prims_) << error;
@@ -366,6 +369,10 @@ INSTANTIATE_TEST_SUITE_P(Gl45, Primitives,
                                          // 3 tiles on the shared-memory scan, so that the edge sizes reuse
                                          // every look-back set several times.
                                          Config{0, false, 8, 0, true, true}, Config{3, true, 8, 0, false, true},
+                                         // ... with each tile its own look-back unit, and with units of 3
+                                         // tiles, so that the edge sizes end in part of a unit.
+                                         Config{3, false, 8, 0, false, true, RadixRanking::Auto, 0, 1},
+                                         Config{0, false, 8, 0, false, true, RadixRanking::Auto, 0, 3},
                                          // Both rankings of the radix passes whatever the GPU (on llvmpipe
                                          // the multi-split's lanes are threads exchanging through shared
                                          // memory), with tiles of 256 x 12 and 256 x 4 too: the edge sizes'

@@ -6,7 +6,7 @@
 // in place), (3) each workgroup writes its chunk to the offsets of step 2 (KERNEL_SCAN, KERNEL_SPLIT,
 // KERNEL_RADIX_MULTISPLIT or KERNEL_RADIX_SCATTER, KERNEL_SEG_REDUCE). Temporary storage is O(P), and all
 // outputs keep input order (stable), which the radix sort relies on. Scan and compaction also have a
-// single pass (SINGLE_PASS, below) that reads the input once.
+// single pass (SINGLE_PASS, below) that reads the input from DRAM once.
 //
 // gpu_primitives.cpp inserts its #defines right after the #version line; the defaults below are only
 // there so that glslangValidator can check the file on its own.
@@ -36,6 +36,9 @@
 #endif
 #ifndef SINGLE_PASS
 #define SINGLE_PASS 0
+#endif
+#ifndef LB_TILES
+#define LB_TILES 1  // tiles per look-back unit of the single pass (below)
 #endif
 
 // KERNEL_RADIX_MULTISPLIT: the multi-split's lanes are subgroup invocations (ballots, shuffles), else
@@ -90,9 +93,13 @@
 
 layout(local_size_x = WG) in;
 
-// SINGLE_PASS (scan and compaction only): one dispatch instead of the three steps. Tiles are taken in
-// order from a counter, and each workgroup finds its tile's start by looking back at the totals its
-// predecessors published (decoupled look-back), so the input is read once. The tiles form rounds of
+// SINGLE_PASS (scan and compaction only): one dispatch instead of the three steps. Look-back units of
+// LB_TILES tiles are taken in order from a counter, and each workgroup finds its unit's start by looking
+// back at the totals its predecessors published (decoupled look-back). With LB_TILES = 1 a unit is one
+// tile, held in registers from its load to its stores, so the input is read once. With more, the
+// workgroup first counts the unit's tiles (step 1's work), looks back once, then walks the tiles again
+// (step 3's work): the look-back's latency is paid once per LB_TILES tiles, and the second read is
+// meant to come from L2 (a unit of 8 tiles of 256 x 8 words is 64 KiB). The units form rounds of
 // uNumGroups (the workgroups dispatched, about as many as are resident); the look-back words of round r
 // live in set r % LB_SETS and are reused only once rounds r - LB_SETS and r - LB_SETS + 1 (its readers:
 // a look-back never reaches two rounds back) are done, so the temporary storage stays O(P).
@@ -272,10 +279,10 @@ void loadPred(uint first, out uint p[ITEMS]) {
 uint numTiles() { return (uN + (TILE - 1u)) / TILE; }
 
 #if SINGLE_PASS
-// Look-back words (zeroed by the caller before each dispatch): [0] the tile counter, [1, 1 + LB_SETS)
-// tiles done per set (cumulative over the rounds that use it), [LB_TOTAL] the grand total (written by the
-// last tile), then from word 8 on LB_SETS sets of uNumGroups 64-bit descriptors: the status (round tag
-// << 2 | status) in the high half, the tile's aggregate or inclusive prefix in the low half. One 64-bit
+// Look-back words (zeroed by the caller before each dispatch): [0] the unit counter, [1, 1 + LB_SETS)
+// units done per set (cumulative over the rounds that use it), [LB_TOTAL] the grand total (written by the
+// last unit), then from word 8 on LB_SETS sets of uNumGroups 64-bit descriptors: the status (round tag
+// << 2 | status) in the high half, the unit's aggregate or inclusive prefix in the low half. One 64-bit
 // store publishes both at once, so a reader needs one load per predecessor and neither side a fence
 // between a value and the status that announces it (a status word and a value apart cost two round
 // trips and a fence: compaction of 2^25 took 1.36x as long on an H200, README).
@@ -287,6 +294,9 @@ layout(std430, binding = 7) coherent volatile buffer Lookback64 { uint64_t lb64[
 #define ST_INCLUSIVE 2u
 shared uint sTile;
 shared uint sTileBase;
+
+// Below, "tile" in the look-back is a look-back unit (LB_TILES tiles).
+uint numUnits() { return (numTiles() + uint(LB_TILES - 1)) / uint(LB_TILES); }
 
 uint lbDescriptor(uint set, uint slot) { return LB_DESCRIPTORS + set * uNumGroups + slot; }
 // Round q is done when every one of its tiles has finished its look-back.
@@ -300,7 +310,7 @@ uint takeTile() {
     if (gl_LocalInvocationID.x == 0u) {
         uint tile = atomicAdd(lb[0], 1u);
         uint r = tile / uNumGroups;
-        if (tile < numTiles() && r >= LB_SETS) {
+        if (tile < numUnits() && r >= LB_SETS) {
             while (!roundDone(r - LB_SETS)) {}
             while (!roundDone(r - LB_SETS + 1u)) {}
         }
@@ -334,7 +344,7 @@ uvec2 waitPublished(uint j, uint lowest) {
 void finishLookBack(uint tile, uint prefix, uint aggregate) {
     uint r = tile / uNumGroups, slot = tile - r * uNumGroups, set = r % LB_SETS;
     publish(set, slot, (r + 1u) << 2, ST_INCLUSIVE, prefix + aggregate);
-    if (tile + 1u == numTiles()) lb[LB_TOTAL] = prefix + aggregate;
+    if (tile + 1u == numUnits()) lb[LB_TOTAL] = prefix + aggregate;
     memoryBarrierBuffer();
     atomicAdd(lb[1u + set], 1u);  // this tile reads no look-back word any more
 }
@@ -391,24 +401,30 @@ uint lookBackSubgroup(uint tile, uint aggregate) {
 }
 #endif
 
-// The first output slot of the tile: its predecessors' total. Must be reached by the whole workgroup.
-uint tileStart(uint tile, uint tileTotal, uint running) {
+// The first output slot of the unit: its predecessors' total. Must be reached by the whole workgroup.
+uint unitStart(uint unit, uint unitTotal) {
 #if USE_SUBGROUP
     if (gl_SubgroupID == 0u) {
-        uint prefix = lookBackSubgroup(tile, tileTotal);
+        uint prefix = lookBackSubgroup(unit, unitTotal);
         if (gl_SubgroupInvocationID == 0u) sTileBase = prefix;
     }
 #else
-    if (gl_LocalInvocationID.x == 0u) sTileBase = lookBack(tile, tileTotal);
+    if (gl_LocalInvocationID.x == 0u) sTileBase = lookBack(unit, unitTotal);
 #endif
     barrier();
     return sTileBase;
 }
+#endif
+
+#if SINGLE_PASS && LB_TILES == 1
+// One tile per unit: each tile looks back as soon as it knows its own total.
+uint tileStart(uint tile, uint tileTotal, uint running) { return unitStart(tile, tileTotal); }
 #define FIRST_TILE(t0) takeTile()
 #define NEXT_TILE(tile) takeTile()
 #define END_TILE(t1) numTiles()
 #else
-// Paper I: the workgroup walks its own chunk, carrying the running total.
+// Paper I (and a single pass's unit of LB_TILES tiles): the workgroup walks its own chunk, carrying the
+// running total.
 uint tileStart(uint tile, uint tileTotal, uint running) { return running; }
 #define FIRST_TILE(t0) (t0)
 #define NEXT_TILE(tile) ((tile) + 1u)
@@ -481,6 +497,28 @@ uint stripedOffsets(uint c[ROWS], out uint off[ROWS], out uint rowStart[ROWS]) {
 }
 #endif
 
+// This thread's count of valid elements (or sum) over tiles [t0, t1): step 1's work, and in the single
+// pass a look-back unit's first walk.
+uint tilesCount(uint t0, uint t1) {
+    uint acc = 0u;
+    for (uint tile = t0; tile < t1; ++tile) {
+        uint p[ITEMS];
+        loadPred(tile * TILE, p);
+        for (uint j = 0u; j < ITEMS; ++j) acc += p[j];
+    }
+    return acc;
+}
+
+#if SINGLE_PASS
+// The count (or sum) over tiles [ta, tb): a look-back unit's total, for every thread. Must be reached
+// by the whole workgroup.
+uint unitTotal(uint ta, uint tb) {
+    uint total;
+    blockExclusiveScan(tilesCount(ta, tb), total);
+    return total;
+}
+#endif
+
 // ===================================================================================================
 #if KERNEL == KERNEL_REDUCE
 // Step 1: partials[g] = sum (or count of valid elements) over chunk g.
@@ -488,12 +526,7 @@ void main() {
     uint g = gl_WorkGroupID.x;
     uint t0 = g * uChunkTiles;
     uint t1 = min(t0 + uChunkTiles, numTiles());
-    uint acc = 0u;
-    for (uint tile = t0; tile < t1; ++tile) {
-        uint p[ITEMS];
-        loadPred(tile * TILE, p);
-        for (uint j = 0u; j < ITEMS; ++j) acc += p[j];
-    }
+    uint acc = tilesCount(t0, t1);
     uint total;
     blockExclusiveScan(acc, total);
     if (gl_LocalInvocationID.x == 0u) partials[g] = total;
@@ -510,9 +543,35 @@ void main() {
 // Tiles are striped: a thread writes back the uvec4s it read, so stores are as coalesced as the loads.
 // (A blocked layout, each thread on ITEMS consecutive words, needed the tile staged in shared memory:
 // its stores, 16 words apart from the neighbour's, ran at two thirds of a copy's bandwidth on an H100.)
+// Scans tile `tile` from `running` and returns its total. Must be reached by the whole workgroup.
+uint scanTile(uint tile, uint running, bool inclusive) {
+    uint t = gl_LocalInvocationID.x;
+    uint first = tile * TILE;
+    uvec4 x[ROWS];
+    LOAD_STRIPED(x, inKeys4, inKeys, first)
+    uint c[ROWS], off[ROWS], rowStart[ROWS];
+    for (uint j = 0u; j < ROWS; ++j) c[j] = x[j].x + x[j].y + x[j].z + x[j].w;
+    uint tileTotal = stripedOffsets(c, off, rowStart);
+    uint base = tileStart(tile, tileTotal, running);
+    bool full = first + uint(TILE) <= uN;
+    for (uint j = 0u; j < ROWS; ++j) {
+        uvec4 v = x[j];
+        uint s = base + off[j];
+        uvec4 o = uvec4(s, s + v.x, s + v.x + v.y, s + v.x + v.y + v.z);
+        if (inclusive) o += v;
+        uint q = (first >> 2) + j * WG + t;
+        if (full) {
+            outKeys4[q] = o;
+        } else {
+            for (uint e = 0u; e < 4u; ++e)
+                if (4u * q + e < uN) outKeys[4u * q + e] = o[e];
+        }
+    }
+    return tileTotal;
+}
+
 void main() {
     uint g = gl_WorkGroupID.x;
-    uint t = gl_LocalInvocationID.x;
     uint t0 = g * uChunkTiles;
     uint t1 = min(t0 + uChunkTiles, numTiles());
     uint running = (uMode & MODE_SUM_BASE) != 0u ? chunkStartFromCounts(g)
@@ -521,31 +580,18 @@ void main() {
                                                    : 0u;
     bool inclusive = (uMode & MODE_INCLUSIVE) != 0u;
     // Each thread writes the vectors it read, so the in-place step 2 stays correct.
-    for (uint tile = FIRST_TILE(t0); tile < END_TILE(t1); tile = NEXT_TILE(tile)) {
-        uint first = tile * TILE;
-        uvec4 x[ROWS];
-        LOAD_STRIPED(x, inKeys4, inKeys, first)
-        uint c[ROWS], off[ROWS], rowStart[ROWS];
-        for (uint j = 0u; j < ROWS; ++j) c[j] = x[j].x + x[j].y + x[j].z + x[j].w;
-        uint tileTotal = stripedOffsets(c, off, rowStart);
-        uint base = tileStart(tile, tileTotal, running);
-        bool full = first + uint(TILE) <= uN;
-        for (uint j = 0u; j < ROWS; ++j) {
-            uvec4 v = x[j];
-            uint s = base + off[j];
-            uvec4 o = uvec4(s, s + v.x, s + v.x + v.y, s + v.x + v.y + v.z);
-            if (inclusive) o += v;
-            uint q = (first >> 2) + j * WG + t;
-            if (full) {
-                outKeys4[q] = o;
-            } else {
-                for (uint e = 0u; e < 4u; ++e)
-                    if (4u * q + e < uN) outKeys[4u * q + e] = o[e];
-            }
-        }
-        running += tileTotal;
+#if SINGLE_PASS && LB_TILES > 1
+    for (uint unit = takeTile(); unit < numUnits(); unit = takeTile()) {
+        uint ta = unit * uint(LB_TILES), tb = min(ta + uint(LB_TILES), numTiles());
+        running = unitStart(unit, unitTotal(ta, tb));
+        for (uint tile = ta; tile < tb; ++tile) running += scanTile(tile, running, inclusive);
     }
-    if ((uMode & MODE_WRITE_TOTAL) != 0u && g == uNumGroups - 1u && t == 0u) partials[uTotalIndex] = running;
+#else
+    for (uint tile = FIRST_TILE(t0); tile < END_TILE(t1); tile = NEXT_TILE(tile))
+        running += scanTile(tile, running, inclusive);
+#endif
+    if ((uMode & MODE_WRITE_TOTAL) != 0u && g == uNumGroups - 1u && gl_LocalInvocationID.x == 0u)
+        partials[uTotalIndex] = running;
 }
 
 // ===================================================================================================
@@ -559,6 +605,44 @@ void main() {
 #error "compaction carries keys only (GpuPrimitives::compact)"
 #endif
 shared uint sRowK[4 * WG];
+
+// Compacts tile `tile` to the output from `validBefore` and returns its count of kept elements. Row j's
+// kept elements are consecutive in the output, from start + rowStart[j]. Must be reached by the whole
+// workgroup.
+uint compactTile(uint tile, uint validBefore) {
+    uint t = gl_LocalInvocationID.x;
+    uint first = tile * TILE;
+    uvec4 x[ROWS], keep[ROWS];
+    LOAD_STRIPED(x, inKeys4, inKeys, first)
+#if PRED == PRED_FLAGS
+    LOAD_STRIPED(keep, flags4, flags, first)
+    for (uint j = 0u; j < ROWS; ++j) keep[j] = uvec4(notEqual(keep[j], uvec4(0u))) & inRange4(first, j);
+#else
+    // (compaction keeps flagged or non-zero keys; the bit predicate is the 2-way split's, below)
+    for (uint j = 0u; j < ROWS; ++j) keep[j] = uvec4(notEqual(x[j], uvec4(0u))) & inRange4(first, j);
+#endif
+    uint c[ROWS], off[ROWS], rowStart[ROWS];
+    for (uint j = 0u; j < ROWS; ++j) c[j] = keep[j].x + keep[j].y + keep[j].z + keep[j].w;
+    uint tileValid = stripedOffsets(c, off, rowStart);
+    uint start = tileStart(tile, tileValid, validBefore);
+    // Row by row, the kept elements go out through shared memory, consecutive threads on consecutive
+    // words.
+    for (uint j = 0u; j < ROWS; ++j) {
+        uint at = off[j] - rowStart[j];
+        for (uint e = 0u; e < 4u; ++e) {
+            if (keep[j][e] != 0u) {
+                sRowK[at] = x[j][e];
+                ++at;
+            }
+        }
+        barrier();
+        uint rowCount = (j + 1u < ROWS ? rowStart[j + 1u] : tileValid) - rowStart[j];
+        uint dst = start + rowStart[j];
+        for (uint q = t; q < rowCount; q += WG) outKeys[dst + q] = sRowK[q];
+        barrier();
+    }
+    return tileValid;
+}
 #else
 shared uint sStageK[TILE];
 #if HAS_VALUES
@@ -571,7 +655,7 @@ void main() {
     uint t0 = g * uChunkTiles;
     uint t1 = min(t0 + uChunkTiles, numTiles());
 #if SINGLE_PASS
-    uint validBefore = 0u;  // (each tile's start comes from its look-back)
+    uint validBefore = 0u;  // (each unit's start comes from its look-back)
 #else
     uint validBefore = (uMode & MODE_SUM_BASE) != 0u ? chunkStartFromCounts(g) : partials[g];
 #endif
@@ -581,40 +665,16 @@ void main() {
     uint totalValid = partials[uTotalIndex];
 #endif
 #if STRIPED
-    // Compaction: row j's kept elements are consecutive in the output, from start + rowStart[j].
-    for (uint tile = FIRST_TILE(t0); tile < END_TILE(t1); tile = NEXT_TILE(tile)) {
-        uint first = tile * TILE;
-        uvec4 x[ROWS], keep[ROWS];
-        LOAD_STRIPED(x, inKeys4, inKeys, first)
-#if PRED == PRED_FLAGS
-        LOAD_STRIPED(keep, flags4, flags, first)
-        for (uint j = 0u; j < ROWS; ++j) keep[j] = uvec4(notEqual(keep[j], uvec4(0u))) & inRange4(first, j);
-#else
-        // (compaction keeps flagged or non-zero keys; the bit predicate is the 2-way split's, below)
-        for (uint j = 0u; j < ROWS; ++j) keep[j] = uvec4(notEqual(x[j], uvec4(0u))) & inRange4(first, j);
-#endif
-        uint c[ROWS], off[ROWS], rowStart[ROWS];
-        for (uint j = 0u; j < ROWS; ++j) c[j] = keep[j].x + keep[j].y + keep[j].z + keep[j].w;
-        uint tileValid = stripedOffsets(c, off, rowStart);
-        uint start = tileStart(tile, tileValid, validBefore);
-        // Row by row, the kept elements go out through shared memory, consecutive threads on
-        // consecutive words.
-        for (uint j = 0u; j < ROWS; ++j) {
-            uint at = off[j] - rowStart[j];
-            for (uint e = 0u; e < 4u; ++e) {
-                if (keep[j][e] != 0u) {
-                    sRowK[at] = x[j][e];
-                    ++at;
-                }
-            }
-            barrier();
-            uint rowCount = (j + 1u < ROWS ? rowStart[j + 1u] : tileValid) - rowStart[j];
-            uint dst = start + rowStart[j];
-            for (uint q = t; q < rowCount; q += WG) outKeys[dst + q] = sRowK[q];
-            barrier();
-        }
-        validBefore += tileValid;
+#if SINGLE_PASS && LB_TILES > 1
+    for (uint unit = takeTile(); unit < numUnits(); unit = takeTile()) {
+        uint ta = unit * uint(LB_TILES), tb = min(ta + uint(LB_TILES), numTiles());
+        validBefore = unitStart(unit, unitTotal(ta, tb));
+        for (uint tile = ta; tile < tb; ++tile) validBefore += compactTile(tile, validBefore);
     }
+#else
+    for (uint tile = FIRST_TILE(t0); tile < END_TILE(t1); tile = NEXT_TILE(tile))
+        validBefore += compactTile(tile, validBefore);
+#endif
 #else
     // The 2-way split (SPLIT_WRITE_INVALID): the invalid elements go after all the valid ones.
     for (uint tile = FIRST_TILE(t0); tile < END_TILE(t1); tile = NEXT_TILE(tile)) {
