@@ -366,13 +366,14 @@ INSTANTIATE_TEST_SUITE_P(Gl45, Primitives,
                                          // scan, and in one slice with P from the GPU.
                                          Config{3, true, 8, 20000, true}, Config{0, false, 8, 0, true},
                                          // Single pass: with P from the GPU (2^22 included), and rounds of
-                                         // 3 tiles on the shared-memory scan, so that the edge sizes reuse
-                                         // every look-back set several times.
+                                         // 3 look-back units (of 8 tiles) on the shared-memory scan. Then
+                                         // rounds of 3 units of 1 tile and of 3 tiles, so that the edge
+                                         // sizes reuse every look-back set several times (100,003 elements
+                                         // are 49 or 17 units on llvmpipe's tiles of 2,048) and end in part
+                                         // of a unit.
                                          Config{0, false, 8, 0, true, true}, Config{3, true, 8, 0, false, true},
-                                         // ... with each tile its own look-back unit, and with units of 3
-                                         // tiles, so that the edge sizes end in part of a unit.
                                          Config{3, false, 8, 0, false, true, RadixRanking::Auto, 0, 1},
-                                         Config{0, false, 8, 0, false, true, RadixRanking::Auto, 0, 3},
+                                         Config{3, false, 8, 0, false, true, RadixRanking::Auto, 0, 3},
                                          // Both rankings of the radix passes whatever the GPU (on llvmpipe
                                          // the multi-split's lanes are threads exchanging through shared
                                          // memory), with tiles of 256 x 12 and 256 x 4 too: the edge sizes'
@@ -382,6 +383,19 @@ INSTANTIATE_TEST_SUITE_P(Gl45, Primitives,
                                          Config{0, false, 8, 0, true, false, RadixRanking::MultiSplit},
                                          Config{3, true, 8, 0, false, false, RadixRanking::MultiSplit, 4}),
                          configName);
+
+// Options out of range are refused with an error that names them, and nothing is created.
+TEST(PrimitivesOptionsCheck, RefusesLookBackUnitsOutOfRange) {
+    ASSERT_NE(context(), nullptr);
+    ASSERT_TRUE(context()->makeCurrent());
+    for (uint32_t tiles : {0u, 65u}) {
+        PrimitivesOptions options;
+        options.singlePassUnitTiles = tiles;
+        std::string error;
+        EXPECT_EQ(GpuPrimitives::create(error, options), nullptr);
+        EXPECT_NE(error.find("singlePassUnitTiles = " + std::to_string(tiles)), std::string::npos) << error;
+    }
+}
 
 // The benchmarks' per-kernel times: every dispatch of a sort, by kernel, and nothing left after a take.
 TEST(PrimitivesPassTimes, NameEachKernelOfASort) {
