@@ -302,7 +302,7 @@ uint lbDescriptor(uint set, uint slot) { return LB_DESCRIPTORS + set * uNumGroup
 // Round q is done when every one of its tiles has finished its look-back.
 bool roundDone(uint q) { return lb[1u + q % LB_SETS] >= uNumGroups * (q / LB_SETS + 1u); }
 
-// The next tile in input order (numTiles() or more: none left). Before the tile's round writes its set,
+// The next tile (unit) in input order (numUnits() or more: none left). Before the tile's round writes its set,
 // the two rounds that last read the set must be done; they have lower tiles, all taken by running
 // workgroups, so the wait ends. Must be reached by the whole workgroup.
 uint takeTile() {
