@@ -89,11 +89,13 @@ void PassTimer::resolve(PendingFrame& frame) {
             // The GPU cannot have spent longer on a pass than the wall time since it was issued. Mesa
             // llvmpipe (22.3) bins glBeginQuery into its tiled scene, and a full-target clear right after
             // it resets that scene: the begin is lost and the result is the absolute clock (minutes).
+            // NVIDIA's driver 580 gave one such result too (clustered_bench's G-buffer pass, 1.7e13 ms),
+            // so the check is not llvmpipe's alone.
             const double wallMs = std::chrono::duration<double, std::milli>(now - pass.begunAt).count();
             const bool plausible = gpuMs <= wallMs * 1.05 + 1.0;
             if (!plausible && !warnedImplausible_) {
                 lw::log::warn("GL: timer query for pass '{}' gave {:.1f} ms, more than the {:.1f} ms since it began; "
-                              "dropping such GPU times (llvmpipe does this when a pass starts with a full clear)",
+                              "dropping such GPU times",
                               pass.timing.name, gpuMs, wallMs);
                 warnedImplausible_ = true;
             }
