@@ -103,6 +103,12 @@ Args parse(int argc, char** argv) {
                    "(PrimitivesOptions::singlePassUnitTiles; 1: each tile looks back for itself)")
         ->check(CLI::Range(1, 64))
         ->capture_default_str();
+    app.add_option("--slice-tiles", a.options.singlePassSliceTiles,
+                   "the single pass by slices of this many tiles instead of look-back: each slice counted, then "
+                   "written after the next one is counted, its input meant to be still in L2 "
+                   "(PrimitivesOptions::singlePassSliceTiles; 0: look-back)")
+        ->check(CLI::Range(0, 8192))
+        ->capture_default_str();
     app.add_option("--ranking", a.ranking,
                    "how radix passes rank a tile: auto (the multi-split where subgroups carry it, else rounds), "
                    "multi-split, rounds (PrimitivesOptions::radixRanking)")

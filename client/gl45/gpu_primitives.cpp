@@ -40,6 +40,10 @@ constexpr uint32_t kModeSumBase = 16;
 constexpr uint32_t kLookBackSets = 4;
 constexpr uint32_t kLookBackTotal = 1 + kLookBackSets;
 constexpr uint32_t kLookBackHeader = 8;
+// By slices (SLICE_UNITS): 8 words of counters and the total, 8 of counters and SL_RING 64-bit slice
+// ends, then SL_RING slots of unit counts. The total is where the look-back keeps it.
+constexpr uint32_t kSlicedRing = 4;
+constexpr uint32_t kSlicedHeader = 24;
 
 // The shader's element is a tightly packed u32 (std430 uint[] has a 4-byte stride) and its vector loads
 // are uvec4: buffers are read from offset 0, so the 16-byte alignment holds.
@@ -145,6 +149,18 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
         return nullptr;
     }
     p->unitTiles_ = options.singlePassUnitTiles;
+    if (options.singlePassSliceTiles != 0 &&
+        (options.singlePassSliceTiles < 16 || options.singlePassSliceTiles > 8192)) {
+        error = fmt::format("GpuPrimitives: singlePassSliceTiles = {}, expected 0 (look-back) or 16 to 8192",
+                            options.singlePassSliceTiles);
+        return nullptr;
+    }
+    if (options.singlePassSliceTiles % options.singlePassUnitTiles != 0) {
+        error = fmt::format("GpuPrimitives: singlePassSliceTiles = {} is not a multiple of singlePassUnitTiles = {}",
+                            options.singlePassSliceTiles, options.singlePassUnitTiles);
+        return nullptr;
+    }
+    p->sliceTiles_ = options.singlePassSliceTiles;
     // llvmpipe with more than one thread gave wrong single-pass results: read back after the dispatch,
     // tiles were missing and the look-back's done counters short of the tile count, as if the dispatch
     // had ended with workgroups still waiting on their predecessors. One thread runs it correctly.
@@ -299,13 +315,20 @@ std::string GpuPrimitives::radixRanking() const {
     return "multi-split, lanes exchanged in shared memory, " + tiles;
 }
 
+std::string GpuPrimitives::singlePassDescription() const {
+    if (sliceTiles_ != 0)
+        return fmt::format("scan and compaction in a single pass (the steps by slices of {} tiles, units of {})",
+                           sliceTiles_, unitTiles_);
+    return fmt::format("scan and compaction in a single pass (look-back units of {} tiles)", unitTiles_);
+}
+
 std::string GpuPrimitives::description() const {
     return fmt::format("tile {}x{}, P <= {}, {}, radix {} bits/pass ({}), {}, {}, max {} elements", wg_, items_,
                        maxGroups_,
                        useSubgroups_ ? fmt::format("subgroup arithmetic ({} wide)", subgroupSize_)
                                      : std::string("shared-memory scan"),
                        radixBits_, radixRanking(), slice_ != 0 ? fmt::format("slices of {} elements", slice_) : "one slice",
-                       singlePass_ ? fmt::format("scan and compaction in a single pass (look-back units of {} tiles)", unitTiles_) :
+                       singlePass_ ? singlePassDescription() :
                        foldChunkScan_ ? "step 2 folded into step 3" : "three steps", maxElements_);
 }
 
@@ -320,9 +343,10 @@ const gl::Program& GpuPrimitives::program(int kernel, int pred, bool values, boo
     const std::string defines =
         fmt::format("#define KERNEL {}\n#define WG {}\n#define ITEMS {}\n#define USE_SUBGROUP {}\n#define PRED {}\n"
                     "#define HAS_VALUES {}\n#define SPLIT_WRITE_INVALID {}\n#define SEG_OP {}\n#define SINGLE_PASS {}\n"
-                    "#define LANES {}\n#define MATCH_SUBGROUP {}\n#define LB_TILES {}\n",
+                    "#define LANES {}\n#define MATCH_SUBGROUP {}\n#define LB_TILES {}\n#define SLICE_UNITS {}\n",
                     kernel, wg_, radixKernel ? radixItems_ : items_, useSubgroups_ ? 1 : 0, pred, values ? 1 : 0,
-                    writeInvalid ? 1 : 0, segOp, singlePass ? 1 : 0, lanes(), matchSubgroup_ ? 1 : 0, unitTiles_);
+                    writeInvalid ? 1 : 0, segOp, singlePass ? 1 : 0, lanes(), matchSubgroup_ ? 1 : 0, unitTiles_,
+                    sliceTiles_ / unitTiles_);
     std::string error;
     gl::Program prog = gl::compileComputeProgram(withDefines(kShader_primitives_comp, defines),
                                                  fmt::format("primitives.comp[kernel {}, pred {}, values {}]",
@@ -346,11 +370,12 @@ GpuPrimitives::Plan GpuPrimitives::plan(uint32_t n, uint32_t items, uint32_t max
 size_t GpuPrimitives::partialsFor(const Plan& p) { return (2 * size_t(p.groups) + 2) * kElementBytes; }
 
 uint32_t GpuPrimitives::singlePassGroups(uint32_t n) const {
-    // One workgroup per look-back unit, at most P.
+    // One workgroup per unit, at most P.
     return std::min(std::max(divUp(n, wg_ * items_ * unitTiles_), 1u), maxGroups_);
 }
 
-size_t GpuPrimitives::lookBackBytes(uint32_t groups) {
+size_t GpuPrimitives::lookBackBytes(uint32_t groups) const {
+    if (sliceTiles_ != 0) return (kSlicedHeader + size_t(kSlicedRing) * (sliceTiles_ / unitTiles_)) * kElementBytes;
     return (kLookBackHeader + 2 * size_t(kLookBackSets) * groups) * kElementBytes;
 }
 

@@ -82,6 +82,13 @@ struct PrimitivesOptions {
     // L2 (primitives.comp, LB_TILES). 1: each tile looks back for itself, held in registers meanwhile,
     // so the input is read once; on an H100 2.4x slower at 2^27 than units of 8 (README).
     uint32_t singlePassUnitTiles = 8;
+    // 0: the single pass looks back (above). Else (16 to 8192, a multiple of singlePassUnitTiles) it runs
+    // Paper I's three steps slice by slice in its one dispatch instead: the counts of one slice of this
+    // many tiles, a unit (singlePassUnitTiles) per task, then the writes of the slice before, whose input
+    // is meant to be still in L2, so the input again comes from DRAM about once, with no wait from tile
+    // to tile (primitives.comp, SLICE_UNITS). 4 words of temporary storage per unit of a slice. Not yet
+    // timed on a GPU.
+    uint32_t singlePassSliceTiles = 0;
     // On an H100 at 2^28 keys the multi-split sorted in 12.7 ms, the rounds in 23.6 (README).
     RadixRanking radixRanking = RadixRanking::Auto;
     // Elements per thread per tile of the radix passes (multiple of 4, <= 32) and their most workgroups;
@@ -209,7 +216,8 @@ private:
     uint32_t compactInto(const gl::Buffer& in, gl::Buffer& out, uint32_t n, const gl::Buffer* flags);
     // Workgroups of a single pass over n elements (the look-back's round) and the partials_ bytes it uses.
     uint32_t singlePassGroups(uint32_t n) const;
-    static size_t lookBackBytes(uint32_t groups);
+    size_t lookBackBytes(uint32_t groups) const;
+    std::string singlePassDescription() const;
     // Bytes of partials_ a scan or compaction of n elements uses.
     size_t scanPartialsBytes(uint32_t n) const;
     // Zeroes the look-back words and runs `program` (KERNEL_SCAN or KERNEL_SPLIT built with SINGLE_PASS)
@@ -227,6 +235,7 @@ private:
     bool foldChunkScan_ = false;
     bool singlePass_ = false;
     uint32_t unitTiles_ = 8;  // PrimitivesOptions::singlePassUnitTiles
+    uint32_t sliceTiles_ = 0;  // PrimitivesOptions::singlePassSliceTiles
     uint32_t subgroupSize_ = 0;
     bool useSubgroups_ = false;
     bool multiSplit_ = false;

@@ -71,6 +71,7 @@ struct Config {
     RadixRanking ranking = RadixRanking::Auto;  // how radix passes rank a tile
     uint32_t radixItems = 0;                     // their ITEMS (0: the library's choice)
     uint32_t unitTiles = 0;                      // single pass: tiles per look-back unit (0: the library's)
+    uint32_t sliceTiles = 0;                     // single pass: by slices of this many tiles (0: look-back)
 };
 
 std::string configName(const testing::TestParamInfo<Config>& info) {
@@ -82,14 +83,16 @@ std::string configName(const testing::TestParamInfo<Config>& info) {
             : info.param.ranking == RadixRanking::MultiSplit ? "_multisplit"
                                                              : "") +
            (info.param.radixItems != 0 ? "_items" + std::to_string(info.param.radixItems) : std::string()) +
-           (info.param.unitTiles != 0 ? "_unit" + std::to_string(info.param.unitTiles) : std::string());
+           (info.param.unitTiles != 0 ? "_unit" + std::to_string(info.param.unitTiles) : std::string()) +
+           (info.param.sliceTiles != 0 ? "_slices" + std::to_string(info.param.sliceTiles) : std::string());
 }
 
 // Without it GoogleTest prints the struct's bytes, padding included: test names that change between runs.
 void PrintTo(const Config& c, std::ostream* os) {
     *os << "P=" << c.maxWorkgroups << (c.forceSharedMemory ? " shared" : " default") << " radix" << c.radixBits
         << " slice " << c.sliceElements << (c.foldChunkScan ? " fold" : "") << (c.singlePass ? " single" : "")
-        << " ranking " << int(c.ranking) << " radix items " << c.radixItems << " unit tiles " << c.unitTiles;
+        << " ranking " << int(c.ranking) << " radix items " << c.radixItems << " unit tiles " << c.unitTiles
+        << " slice tiles " << c.sliceTiles;
 }
 
 class Primitives : public testing::TestWithParam<Config> {
@@ -107,6 +110,7 @@ protected:
         options.radixRanking = GetParam().ranking;
         options.radixItemsPerThread = GetParam().radixItems;
         if (GetParam().unitTiles != 0) options.singlePassUnitTiles = GetParam().unitTiles;
+        options.singlePassSliceTiles = GetParam().sliceTiles;
         std::string error;
         prims_ = GpuPrimitives::create(error, options);
         ASSERT_TRUE(prims_) << error;
@@ -221,9 +225,12 @@ TEST_P(Primitives, DescribesItself) {
     std::printf("GpuPrimitives: %s\n", prims_->description().c_str());
     EXPECT_GE(prims_->maxElements(), 1u << 20);
     // O(P) temporaries for everything but the sort's ping-pong buffers: the three steps keep two words
-    // per workgroup, the single pass two (one 64-bit descriptor) in each of its four look-back sets.
+    // per workgroup, the single pass two (one 64-bit descriptor) in each of its four look-back sets; by
+    // slices, four slots of a count per tile of a slice, whatever the input's size.
     const size_t p = prims_->maxWorkgroups();
-    const size_t bound = GetParam().singlePass ? (8 * p + 8) * 4 : (2 * p + 2) * 4;
+    const size_t bound = GetParam().sliceTiles != 0 ? (24 + 4 * size_t(GetParam().sliceTiles)) * 4
+                         : GetParam().singlePass    ? (8 * p + 8) * 4
+                                                    : (2 * p + 2) * 4;
     EXPECT_LE(prims_->temporaryBytes(GpuPrimitives::Op::Scan, 1u << 24), bound);
     EXPECT_LE(prims_->temporaryBytes(GpuPrimitives::Op::Compact, 1u << 24), bound);
     EXPECT_GE(prims_->temporaryBytes(GpuPrimitives::Op::RadixSortWithValues, 1u << 24), size_t(8) << 24);
@@ -374,6 +381,14 @@ INSTANTIATE_TEST_SUITE_P(Gl45, Primitives,
                                          Config{0, false, 8, 0, true, true}, Config{3, true, 8, 0, false, true},
                                          Config{3, false, 8, 0, false, true, RadixRanking::Auto, 0, 1},
                                          Config{3, false, 8, 0, false, true, RadixRanking::Auto, 0, 3},
+                                         // Single pass by slices of 16 tiles, in units of 4 with P from
+                                         // the GPU (2^22: 128 slices, each slot reused 31 times) and of 1
+                                         // with 3 workgroups on the shared-memory scan (the edge sizes: up
+                                         // to 4 slices). (llvmpipe caps an invocation's loop iterations at
+                                         // 65,535 over all its loops: at 2^22 in units of 1 its first
+                                         // workgroup, which takes nearly every task, stopped short.)
+                                         Config{0, false, 8, 0, false, true, RadixRanking::Auto, 0, 4, 16},
+                                         Config{3, true, 8, 0, false, true, RadixRanking::Auto, 0, 1, 16},
                                          // Both rankings of the radix passes whatever the GPU (on llvmpipe
                                          // the multi-split's lanes are threads exchanging through shared
                                          // memory), with tiles of 256 x 12 and 256 x 4 too: the edge sizes'
@@ -395,6 +410,24 @@ TEST(PrimitivesOptionsCheck, RefusesLookBackUnitsOutOfRange) {
         EXPECT_EQ(GpuPrimitives::create(error, options), nullptr);
         EXPECT_NE(error.find("singlePassUnitTiles = " + std::to_string(tiles)), std::string::npos) << error;
     }
+}
+
+TEST(PrimitivesOptionsCheck, RefusesSlicesOutOfRange) {
+    ASSERT_NE(context(), nullptr);
+    ASSERT_TRUE(context()->makeCurrent());
+    for (uint32_t tiles : {15u, 8193u}) {
+        PrimitivesOptions options;
+        options.singlePassSliceTiles = tiles;
+        std::string error;
+        EXPECT_EQ(GpuPrimitives::create(error, options), nullptr);
+        EXPECT_NE(error.find("singlePassSliceTiles = " + std::to_string(tiles)), std::string::npos) << error;
+    }
+    // Slices are whole units.
+    PrimitivesOptions options;
+    options.singlePassSliceTiles = 20;
+    std::string error;
+    EXPECT_EQ(GpuPrimitives::create(error, options), nullptr);
+    EXPECT_NE(error.find("not a multiple of singlePassUnitTiles = 8"), std::string::npos) << error;
 }
 
 // The benchmarks' per-kernel times: every dispatch of a sort, by kernel, and nothing left after a take.

@@ -6,7 +6,8 @@
 // in place), (3) each workgroup writes its chunk to the offsets of step 2 (KERNEL_SCAN, KERNEL_SPLIT,
 // KERNEL_RADIX_MULTISPLIT or KERNEL_RADIX_SCATTER, KERNEL_SEG_REDUCE). Temporary storage is O(P), and all
 // outputs keep input order (stable), which the radix sort relies on. Scan and compaction also have a
-// single pass (SINGLE_PASS, below) that reads the input from DRAM once.
+// single pass (SINGLE_PASS, below) that reads the input from DRAM once: with decoupled look-back, or
+// the three steps by slices small enough that step 3 re-reads its input from L2 (SLICE_UNITS).
 //
 // gpu_primitives.cpp inserts its #defines right after the #version line; the defaults below are only
 // there so that glslangValidator can check the file on its own.
@@ -39,6 +40,9 @@
 #endif
 #ifndef LB_TILES
 #define LB_TILES 1  // tiles per look-back unit of the single pass (below)
+#endif
+#ifndef SLICE_UNITS
+#define SLICE_UNITS 0  // > 0: the single pass runs the steps by slices of this many units instead of looking back
 #endif
 
 // KERNEL_RADIX_MULTISPLIT: the multi-split's lanes are subgroup invocations (ballots, shuffles), else
@@ -278,7 +282,7 @@ void loadPred(uint first, out uint p[ITEMS]) {
 
 uint numTiles() { return (uN + (TILE - 1u)) / TILE; }
 
-#if SINGLE_PASS
+#if SINGLE_PASS && SLICE_UNITS == 0
 // Look-back words (zeroed by the caller before each dispatch): [0] the unit counter, [1, 1 + LB_SETS)
 // units done per set (cumulative over the rounds that use it), [LB_TOTAL] the grand total (written by the
 // last unit), then from word 8 on LB_SETS sets of uNumGroups 64-bit descriptors: the status (round tag
@@ -414,9 +418,161 @@ uint unitStart(uint unit, uint unitTotal) {
     barrier();
     return sTileBase;
 }
+#elif SINGLE_PASS
+// SLICE_UNITS > 0: Paper I's three steps, slice by slice, in one dispatch. The input is cut into units
+// of LB_TILES tiles and slices of SLICE_UNITS units, a slice small enough that once counted (step 1,
+// from DRAM) it is still in L2 when its units are written (step 3), so that the input comes from DRAM
+// about once, as in the single pass with look-back, but with no chain of waits from tile to tile. Tasks
+// (a unit's count or its writes) are taken in order from one counter: the counts of slice 0, then for
+// each slice p the counts of slice p followed by the writes of slice p - 1, then the writes of the last
+// slice. The workgroup whose count completes a slice (step 2) scans the slice's unit counts in place and
+// publishes the slice's end, the start of the slice after it; a write task waits for its slice's scan.
+// Every wait is for tasks taken before, by running workgroups, so the pass finishes whatever number of
+// workgroups is resident. Slices take turns in SL_RING slots (counts and an end); a slot is reused once
+// the two slices that read it last are written, so the storage is SL_RING * SLICE_UNITS words whatever
+// the input's size.
+layout(std430, binding = 7) coherent volatile buffer Sliced { uint sl[]; };
+layout(std430, binding = 7) coherent volatile buffer Sliced64 { uint64_t sl64[]; };
+#define SL_RING 4u
+#define SL_COUNTED 1u  // [1, 1 + SL_RING): unit counts done per slot (cumulative over its slices)
+#define LB_TOTAL 5u    // the grand total (where the look-back keeps it: gpu_primitives.cpp)
+#define SL_WRITTEN 8u  // [8, 8 + SL_RING): write tasks done per slot (cumulative)
+#define SL_ENDS 8u     // in 64-bit words: a slot's slice end (low half) and the slice + 1 (high)
+#define SL_COUNTS 24u  // SL_RING x SLICE_UNITS unit counts, then their scans
+#define SLICE uint(SLICE_UNITS)
+shared uint sTask;
+shared uint sTaskBase;
+shared bool sCompletes;
+// Step 1's count of tiles [t0, t1) (below), and step 3 of one tile from `start` (scanTile or
+// compactTile, defined with the kernel).
+uint tilesCount(uint t0, uint t1);
+uint writeTile(uint tile, uint start);
+
+uint numUnits() { return (numTiles() + uint(LB_TILES - 1)) / uint(LB_TILES); }
+uint numSlices() { return (numUnits() + SLICE - 1u) / SLICE; }
+uint sliceLen(uint slice) { return min(SLICE, numUnits() - slice * SLICE); }
+uint countAt(uint unit) { return SL_COUNTS + ((unit / SLICE) % SL_RING) * SLICE + unit % SLICE; }
+
+// Slices before `slice` that used its slot all have SLICE units (only the last slice is shorter).
+bool sliceWritten(uint slice) { return sl[SL_WRITTEN + slice % SL_RING] >= SLICE * (slice / SL_RING + 1u); }
+
+// Task k (0 <= k < 2 * numUnits()): its unit, and whether it writes (step 3) or counts (step 1).
+uint taskUnit(uint k, out bool writes) {
+    uint n = numSlices(), last = sliceLen(n - 1u);
+    writes = false;
+    if (k < sliceLen(0u)) return k;
+    k -= sliceLen(0u);
+    if (n == 1u) {
+        writes = true;
+        return k;
+    }
+    // Phases 1 .. n - 2: SLICE counts of slice p, then SLICE writes of slice p - 1.
+    if (k < (n - 2u) * 2u * SLICE) {
+        uint p = 1u + k / (2u * SLICE), j = k % (2u * SLICE);
+        writes = j >= SLICE;
+        return writes ? (p - 1u) * SLICE + (j - SLICE) : p * SLICE + j;
+    }
+    k -= (n - 2u) * 2u * SLICE;
+    if (k < last) return (n - 1u) * SLICE + k;  // the last slice's counts
+    writes = true;
+    k -= last;
+    return k < SLICE ? (n - 2u) * SLICE + k : (n - 1u) * SLICE + (k - SLICE);
+}
+
+// The end of slice `slice` (the start of the one after), once its scan is published.
+uint waitSliceEnd(uint slice) {
+    uint at = SL_ENDS + slice % SL_RING;
+    for (;;) {
+        uvec2 d = unpackUint2x32(sl64[at]);
+        if (d.y == slice + 1u) return d.x;
+    }
+}
+
+// Step 2 for one slice, by the workgroup that completed its counts: the unit counts, scanned in place
+// (exclusive, from the slice's start), and the slice's end. Must be reached by the whole workgroup.
+void scanSlice(uint slice) {
+    uint t = gl_LocalInvocationID.x;
+    uint at = countAt(slice * SLICE), len = sliceLen(slice);
+    uint carry = 0u;
+    for (uint b = 0u; b < len; b += WG) {
+        uint i = b + t;
+        uint v = i < len ? sl[at + i] : 0u;
+        uint total;
+        uint e = blockExclusiveScan(v, total);
+        if (i < len) sl[at + i] = carry + e;
+        carry += total;
+    }
+    memoryBarrierBuffer();  // every thread's scanned counts before the end that announces them
+    barrier();
+    if (t == 0u) {
+        uint start = slice > 0u ? waitSliceEnd(slice - 1u) : 0u;
+        uint end = start + carry;
+        if (slice + 1u == numSlices()) sl[LB_TOTAL] = end;
+        sl64[SL_ENDS + slice % SL_RING] = packUint2x32(uvec2(end, slice + 1u));
+    }
+}
+
+// Step 1 for one unit: its count goes to its slice's slot; the workgroup that completes the slice scans
+// it. Must be reached by the whole workgroup.
+void countTask(uint unit) {
+    uint slice = unit / SLICE;
+    uint ta = unit * uint(LB_TILES), tb = min(ta + uint(LB_TILES), numTiles());
+    uint total;
+    blockExclusiveScan(tilesCount(ta, tb), total);
+    if (gl_LocalInvocationID.x == 0u) {
+        // The slot's counts and end were last read by the writes of slices slice - 4 and slice - 3.
+        if (slice >= SL_RING) {
+            while (!sliceWritten(slice - SL_RING)) {}
+            while (!sliceWritten(slice - SL_RING + 1u)) {}
+        }
+        sl[countAt(unit)] = total;
+        memoryBarrierBuffer();  // the count before the tally that says it is there
+        uint done = atomicAdd(sl[SL_COUNTED + slice % SL_RING], 1u) + 1u;
+        memoryBarrierBuffer();  // and, in the workgroup that completes the slice, before it reads them
+        sCompletes = done == SLICE * (slice / SL_RING) + sliceLen(slice);
+    }
+    barrier();
+    if (sCompletes) scanSlice(slice);
+}
+
+// Step 3 for one unit: from its slice's start plus the scanned counts before it, tile by tile. Must be
+// reached by the whole workgroup.
+void writeTask(uint unit) {
+    uint slice = unit / SLICE;
+    if (gl_LocalInvocationID.x == 0u) {
+        waitSliceEnd(slice);
+        uint start = slice > 0u ? waitSliceEnd(slice - 1u) : 0u;
+        sTaskBase = start + sl[countAt(unit)];
+        atomicAdd(sl[SL_WRITTEN + slice % SL_RING], 1u);  // its reads of the slot are done
+    }
+    barrier();
+    uint running = sTaskBase;
+    uint ta = unit * uint(LB_TILES), tb = min(ta + uint(LB_TILES), numTiles());
+    for (uint tile = ta; tile < tb; ++tile) running += writeTile(tile, running);
+}
+
+// The next task (2 * numUnits() or more: none left). Must be reached by the whole workgroup.
+uint takeTask() {
+    barrier();  // every thread has read sTask, sTaskBase and sCompletes of the previous task
+    if (gl_LocalInvocationID.x == 0u) sTask = atomicAdd(sl[0], 1u);
+    barrier();
+    return sTask;
+}
+
+void slicedPass() {
+    for (uint k = takeTask(); k < 2u * numUnits(); k = takeTask()) {
+        bool writes;
+        uint unit = taskUnit(k, writes);
+        if (writes) {
+            writeTask(unit);
+        } else {
+            countTask(unit);
+        }
+    }
+}
 #endif
 
-#if SINGLE_PASS && LB_TILES == 1
+#if SINGLE_PASS && SLICE_UNITS == 0 && LB_TILES == 1
 // One tile per unit: each tile looks back as soon as it knows its own total.
 uint tileStart(uint tile, uint tileTotal, uint running) { return unitStart(tile, tileTotal); }
 #define FIRST_TILE(t0) takeTile()
@@ -570,6 +726,10 @@ uint scanTile(uint tile, uint running, bool inclusive) {
     return tileTotal;
 }
 
+#if SINGLE_PASS && SLICE_UNITS > 0
+uint writeTile(uint tile, uint start) { return scanTile(tile, start, (uMode & MODE_INCLUSIVE) != 0u); }
+#endif
+
 void main() {
     uint g = gl_WorkGroupID.x;
     uint t0 = g * uChunkTiles;
@@ -580,7 +740,9 @@ void main() {
                                                    : 0u;
     bool inclusive = (uMode & MODE_INCLUSIVE) != 0u;
     // Each thread writes the vectors it read, so the in-place step 2 stays correct.
-#if SINGLE_PASS && LB_TILES > 1
+#if SINGLE_PASS && SLICE_UNITS > 0
+    slicedPass();
+#elif SINGLE_PASS && LB_TILES > 1
     for (uint unit = takeTile(); unit < numUnits(); unit = takeTile()) {
         uint ta = unit * uint(LB_TILES), tb = min(ta + uint(LB_TILES), numTiles());
         running = unitStart(unit, unitTotal(ta, tb));
@@ -643,6 +805,9 @@ uint compactTile(uint tile, uint validBefore) {
     }
     return tileValid;
 }
+#if SINGLE_PASS && SLICE_UNITS > 0
+uint writeTile(uint tile, uint start) { return compactTile(tile, start); }
+#endif
 #else
 shared uint sStageK[TILE];
 #if HAS_VALUES
@@ -665,7 +830,9 @@ void main() {
     uint totalValid = partials[uTotalIndex];
 #endif
 #if STRIPED
-#if SINGLE_PASS && LB_TILES > 1
+#if SINGLE_PASS && SLICE_UNITS > 0
+    slicedPass();
+#elif SINGLE_PASS && LB_TILES > 1
     for (uint unit = takeTile(); unit < numUnits(); unit = takeTile()) {
         uint ta = unit * uint(LB_TILES), tb = min(ta + uint(LB_TILES), numTiles());
         validBefore = unitStart(unit, unitTotal(ta, tb));
