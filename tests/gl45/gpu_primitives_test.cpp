@@ -400,34 +400,28 @@ INSTANTIATE_TEST_SUITE_P(Gl45, Primitives,
                          configName);
 
 // Options out of range are refused with an error that names them, and nothing is created.
-TEST(PrimitivesOptionsCheck, RefusesLookBackUnitsOutOfRange) {
+void expectRefused(const PrimitivesOptions& options, const std::string& named) {
     ASSERT_NE(context(), nullptr);
     ASSERT_TRUE(context()->makeCurrent());
+    std::string error;
+    EXPECT_EQ(GpuPrimitives::create(error, options), nullptr);
+    EXPECT_NE(error.find(named), std::string::npos) << error;
+}
+
+TEST(PrimitivesOptionsCheck, RefusesLookBackUnitsOutOfRange) {
     for (uint32_t tiles : {0u, 65u}) {
         PrimitivesOptions options;
         options.singlePassUnitTiles = tiles;
-        std::string error;
-        EXPECT_EQ(GpuPrimitives::create(error, options), nullptr);
-        EXPECT_NE(error.find("singlePassUnitTiles = " + std::to_string(tiles)), std::string::npos) << error;
+        expectRefused(options, "singlePassUnitTiles = " + std::to_string(tiles));
     }
 }
 
 TEST(PrimitivesOptionsCheck, RefusesSlicesOutOfRange) {
-    ASSERT_NE(context(), nullptr);
-    ASSERT_TRUE(context()->makeCurrent());
-    for (uint32_t tiles : {15u, 8193u}) {
+    for (uint32_t tiles : {15u, 8193u, 20u}) {  // (20: not whole units of 8 tiles)
         PrimitivesOptions options;
         options.singlePassSliceTiles = tiles;
-        std::string error;
-        EXPECT_EQ(GpuPrimitives::create(error, options), nullptr);
-        EXPECT_NE(error.find("singlePassSliceTiles = " + std::to_string(tiles)), std::string::npos) << error;
+        expectRefused(options, "singlePassSliceTiles = " + std::to_string(tiles));
     }
-    // Slices are whole units.
-    PrimitivesOptions options;
-    options.singlePassSliceTiles = 20;
-    std::string error;
-    EXPECT_EQ(GpuPrimitives::create(error, options), nullptr);
-    EXPECT_NE(error.find("not a multiple of singlePassUnitTiles = 8"), std::string::npos) << error;
 }
 
 // The benchmarks' per-kernel times: every dispatch of a sort, by kernel, and nothing left after a take.
