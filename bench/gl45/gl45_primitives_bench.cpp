@@ -106,7 +106,7 @@ Args parse(int argc, char** argv) {
     app.add_option("--slice-tiles", a.options.singlePassSliceTiles,
                    "the single pass by slices of this many tiles instead of look-back: each slice counted, then "
                    "written after the next one is counted, its input meant to be still in L2 "
-                   "(PrimitivesOptions::singlePassSliceTiles; 0: look-back)")
+                   "(PrimitivesOptions::singlePassSliceTiles; 0: look-back; needs --single-pass)")
         ->check(CLI::Range(0, 8192))
         ->capture_default_str();
     app.add_option("--ranking", a.ranking,

@@ -160,6 +160,10 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
                             options.singlePassSliceTiles, options.singlePassUnitTiles);
         return nullptr;
     }
+    if (options.singlePassSliceTiles != 0 && !options.singlePass) {
+        error = fmt::format("GpuPrimitives: singlePassSliceTiles = {} needs singlePass", options.singlePassSliceTiles);
+        return nullptr;
+    }
     p->sliceTiles_ = options.singlePassSliceTiles;
     // llvmpipe with more than one thread gave wrong single-pass results: read back after the dispatch,
     // tiles were missing and the look-back's done counters short of the tile count, as if the dispatch

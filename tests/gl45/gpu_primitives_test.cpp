@@ -417,7 +417,7 @@ TEST(PrimitivesOptionsCheck, RefusesLookBackUnitsOutOfRange) {
 }
 
 TEST(PrimitivesOptionsCheck, RefusesSlicesOutOfRange) {
-    for (uint32_t tiles : {15u, 8193u, 20u}) {  // (20: not whole units of 8 tiles)
+    for (uint32_t tiles : {15u, 8193u, 20u, 16u}) {  // (20: not whole units of 8 tiles; 16: no single pass)
         PrimitivesOptions options;
         options.singlePassSliceTiles = tiles;
         expectRefused(options, "singlePassSliceTiles = " + std::to_string(tiles));
