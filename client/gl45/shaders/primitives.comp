@@ -97,9 +97,9 @@
 
 layout(local_size_x = WG) in;
 
-// SINGLE_PASS (scan and compaction only): one dispatch instead of the three steps. Look-back units of
-// LB_TILES tiles are taken in order from a counter, and each workgroup finds its unit's start by looking
-// back at the totals its predecessors published (decoupled look-back). With LB_TILES = 1 a unit is one
+// SINGLE_PASS (scan and compaction only), SLICE_UNITS 0: one dispatch instead of the three steps.
+// Look-back units of LB_TILES tiles are taken in order from a counter, and each workgroup finds its
+// unit's start by looking back at the totals its predecessors published (decoupled look-back). With LB_TILES = 1 a unit is one
 // tile, held in registers from its load to its stores, so the input is read once. With more, the
 // workgroup first counts the unit's tiles (step 1's work), looks back once, then walks the tiles again
 // (step 3's work): the look-back's latency is paid once per LB_TILES tiles, and the second read is
