@@ -281,6 +281,8 @@ void loadPred(uint first, out uint p[ITEMS]) {
 }
 
 uint numTiles() { return (uN + (TILE - 1u)) / TILE; }
+// The single pass takes the input in units of LB_TILES tiles.
+uint numUnits() { return (numTiles() + uint(LB_TILES - 1)) / uint(LB_TILES); }
 
 #if SINGLE_PASS && SLICE_UNITS == 0
 // Look-back words (zeroed by the caller before each dispatch): [0] the unit counter, [1, 1 + LB_SETS)
@@ -300,7 +302,6 @@ shared uint sTile;
 shared uint sTileBase;
 
 // Below, "tile" in the look-back is a look-back unit (LB_TILES tiles).
-uint numUnits() { return (numTiles() + uint(LB_TILES - 1)) / uint(LB_TILES); }
 
 uint lbDescriptor(uint set, uint slot) { return LB_DESCRIPTORS + set * uNumGroups + slot; }
 // Round q is done when every one of its tiles has finished its look-back.
@@ -448,7 +449,6 @@ shared bool sCompletes;
 uint tilesCount(uint t0, uint t1);
 uint writeTile(uint tile, uint start);
 
-uint numUnits() { return (numTiles() + uint(LB_TILES - 1)) / uint(LB_TILES); }
 uint numSlices() { return (numUnits() + SLICE - 1u) / SLICE; }
 uint sliceLen(uint slice) { return min(SLICE, numUnits() - slice * SLICE); }
 uint countAt(uint unit) { return SL_COUNTS + ((unit / SLICE) % SL_RING) * SLICE + unit % SLICE; }
