@@ -87,7 +87,8 @@ struct PrimitivesOptions {
     // many tiles, a unit (singlePassUnitTiles) per task, then the writes of the slice before, whose input
     // is meant to be still in L2, so the input again comes from DRAM about once, with no wait from tile
     // to tile (primitives.comp, SLICE_UNITS). 4 words of temporary storage per unit of a slice. Needs
-    // singlePass (refused without it). Not yet timed on a GPU.
+    // singlePass (refused without it). On an H200 no faster than the steps at 2^26 and 1.2x to 1.35x
+    // slower at 2^27, at every slice and unit size tried (README, "The steps by slices").
     uint32_t singlePassSliceTiles = 0;
     // On an H100 at 2^28 keys the multi-split sorted in 12.7 ms, the rounds in 23.6 (README).
     RadixRanking radixRanking = RadixRanking::Auto;
