@@ -95,6 +95,9 @@ Args parse(int argc, char** argv) {
     app.add_flag("--fold,!--three-steps", a.options.foldChunkScan,
                  "scan and compaction: each workgroup of step 3 adds up the chunk counts before its own, no step 2 "
                  "dispatch (PrimitivesOptions::foldChunkScan, the default), or the three steps apart");
+    app.add_flag("--from-end", a.options.foldFromChunkEnd,
+                 "with --fold: step 3 walks each chunk from its last tile back, so that it first re-reads the tiles "
+                 "step 1 read last, still in L2 (PrimitivesOptions::foldFromChunkEnd)");
     app.add_flag("--single-pass", a.options.singlePass,
                  "scan and compaction in one dispatch with decoupled look-back (PrimitivesOptions::singlePass), "
                  "reading the input once instead of twice");

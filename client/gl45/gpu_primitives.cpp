@@ -34,6 +34,7 @@ constexpr uint32_t kModeAddBase = 2;
 constexpr uint32_t kModeWriteTotal = 4;
 constexpr uint32_t kModeCarry = 8;
 constexpr uint32_t kModeSumBase = 16;
+constexpr uint32_t kModeFromEnd = 32;
 
 // The single pass's look-back words (primitives.comp, SINGLE_PASS): 8 words of counters and the total,
 // then LB_SETS sets of one 64-bit descriptor (status and value) per workgroup of a round.
@@ -143,6 +144,7 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
     }
     p->radixBits_ = options.radixBitsPerPass;
     p->foldChunkScan_ = options.foldChunkScan;
+    p->foldFromChunkEnd_ = options.foldFromChunkEnd;
     p->singlePass_ = options.singlePass;
     if (options.singlePassUnitTiles < 1 || options.singlePassUnitTiles > 64) {
         error = fmt::format("GpuPrimitives: singlePassUnitTiles = {}, expected 1 to 64", options.singlePassUnitTiles);
@@ -333,7 +335,10 @@ std::string GpuPrimitives::description() const {
                                      : std::string("shared-memory scan"),
                        radixBits_, radixRanking(), slice_ != 0 ? fmt::format("slices of {} elements", slice_) : "one slice",
                        singlePass_ ? singlePassDescription() :
-                       foldChunkScan_ ? "step 2 folded into step 3" : "three steps", maxElements_);
+                       !foldChunkScan_   ? "three steps"
+                       : foldFromChunkEnd_ ? "step 2 folded into step 3, each chunk from its end"
+                                           : "step 2 folded into step 3",
+                       maxElements_);
 }
 
 const gl::Program& GpuPrimitives::program(int kernel, int pred, bool values, bool writeInvalid, int segOp,
@@ -473,7 +478,8 @@ void GpuPrimitives::scan(const gl::Buffer& in, gl::Buffer& out, uint32_t n, bool
             // Steps 2-3: each chunk scanned from the sum of the chunks before it and the slices before.
             bindElements(2, out, first, count);
             const uint32_t carry = s > 0 ? kModeCarry : 0;
-            dispatch(program(kScan), p, count, 0, kModeSumBase | kModeWriteTotal | carry | inclusiveBit,
+            const uint32_t fromEnd = foldFromChunkEnd_ ? kModeFromEnd : 0;
+            dispatch(program(kScan), p, count, 0, kModeSumBase | kModeWriteTotal | carry | inclusiveBit | fromEnd,
                      totalSlot(p, s, slices), 0, p.groups, s > 0 ? totalSlot(p, s - 1, slices) : 0);
             continue;
         }
@@ -537,7 +543,7 @@ uint32_t GpuPrimitives::compactInto(const gl::Buffer& in, gl::Buffer& out, uint3
             if (flags != nullptr) bindElements(5, *flags, first, count);
             glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, partials_.handle());
             dispatch(program(kReduce, pred), p, count, 0, 0, 0, 0, p.groups);
-            mode = kModeSumBase | kModeWriteTotal | (s > 0 ? kModeCarry : 0);
+            mode = kModeSumBase | kModeWriteTotal | (s > 0 ? kModeCarry : 0) | (foldFromChunkEnd_ ? kModeFromEnd : 0);
             total = totalSlot(p, s, slices);
             carry = s > 0 ? totalSlot(p, s - 1, slices) : 0;
         } else {

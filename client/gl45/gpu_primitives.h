@@ -67,6 +67,11 @@ struct PrimitivesOptions {
     // On an H100 one dispatch and barrier fewer saved 0.0046 ms at 2^22 (compaction 0.0331 -> 0.0285 ms)
     // and 0.0074 ms at 2^25 (0.1535 -> 0.1461; README); off: the three steps of Paper I as written.
     bool foldChunkScan = true;
+    // With foldChunkScan, step 3 walks each chunk from its last tile back to its first, from the chunk's
+    // end (its start plus its count), so that the tiles step 1 read last, still in L2, are read again
+    // first (primitives.comp, MODE_FROM_END). Same results, in the same places. Not yet timed on a GPU
+    // (README, "Step 3 from each chunk's end").
+    bool foldFromChunkEnd = false;
     // Scan and compaction in one dispatch that reads the input once: tiles are taken in order and each
     // finds its start by decoupled look-back at the totals its predecessors published, in O(P) words
     // reused round by round (primitives.comp, SINGLE_PASS). Not Paper I's chunk walk: it relies on
@@ -234,6 +239,7 @@ private:
     uint32_t radixBits_ = 8;
     uint32_t slice_ = 0;
     bool foldChunkScan_ = false;
+    bool foldFromChunkEnd_ = false;  // PrimitivesOptions::foldFromChunkEnd
     bool singlePass_ = false;
     uint32_t unitTiles_ = 8;  // PrimitivesOptions::singlePassUnitTiles
     uint32_t sliceTiles_ = 0;  // PrimitivesOptions::singlePassSliceTiles

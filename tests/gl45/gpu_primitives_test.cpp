@@ -72,6 +72,7 @@ struct Config {
     uint32_t radixItems = 0;                     // their ITEMS (0: the library's choice)
     uint32_t unitTiles = 0;                      // single pass: tiles per look-back unit (0: the library's)
     uint32_t sliceTiles = 0;                     // single pass: by slices of this many tiles (0: look-back)
+    bool fromChunkEnd = false;                   // folded step 3 walks each chunk from its end
 };
 
 std::string configName(const testing::TestParamInfo<Config>& info) {
@@ -84,7 +85,8 @@ std::string configName(const testing::TestParamInfo<Config>& info) {
                                                              : "") +
            (info.param.radixItems != 0 ? "_items" + std::to_string(info.param.radixItems) : std::string()) +
            (info.param.unitTiles != 0 ? "_unit" + std::to_string(info.param.unitTiles) : std::string()) +
-           (info.param.sliceTiles != 0 ? "_slices" + std::to_string(info.param.sliceTiles) : std::string());
+           (info.param.sliceTiles != 0 ? "_slices" + std::to_string(info.param.sliceTiles) : std::string()) +
+           (info.param.fromChunkEnd ? "_fromend" : "");
 }
 
 // Without it GoogleTest prints the struct's bytes, padding included: test names that change between runs.
@@ -92,7 +94,7 @@ void PrintTo(const Config& c, std::ostream* os) {
     *os << "P=" << c.maxWorkgroups << (c.forceSharedMemory ? " shared" : " default") << " radix" << c.radixBits
         << " slice " << c.sliceElements << (c.foldChunkScan ? " fold" : "") << (c.singlePass ? " single" : "")
         << " ranking " << int(c.ranking) << " radix items " << c.radixItems << " unit tiles " << c.unitTiles
-        << " slice tiles " << c.sliceTiles;
+        << " slice tiles " << c.sliceTiles << (c.fromChunkEnd ? " from end" : "");
 }
 
 class Primitives : public testing::TestWithParam<Config> {
@@ -106,6 +108,7 @@ protected:
         options.radixBitsPerPass = GetParam().radixBits;
         options.sliceElements = GetParam().sliceElements;
         options.foldChunkScan = GetParam().foldChunkScan;
+        options.foldFromChunkEnd = GetParam().fromChunkEnd;
         options.singlePass = GetParam().singlePass;
         options.radixRanking = GetParam().ranking;
         options.radixItemsPerThread = GetParam().radixItems;
@@ -372,6 +375,9 @@ INSTANTIATE_TEST_SUITE_P(Gl45, Primitives,
                                          // Step 2 folded: with slices and carries on the shared-memory
                                          // scan, and in one slice with P from the GPU.
                                          Config{3, true, 8, 20000, true}, Config{0, false, 8, 0, true},
+                                         // The same, each chunk walked from its end.
+                                         Config{3, true, 8, 20000, true, false, RadixRanking::Auto, 0, 0, 0, true},
+                                         Config{0, false, 8, 0, true, false, RadixRanking::Auto, 0, 0, 0, true},
                                          // Single pass: with P from the GPU (2^22 included), and rounds of
                                          // 3 look-back units (of 8 tiles) on the shared-memory scan. Then
                                          // rounds of 3 units of 1 tile and of 3 tiles, so that the edge

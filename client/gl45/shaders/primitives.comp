@@ -126,7 +126,7 @@ layout(location = 0) uniform uint uN;           // element count
 layout(location = 1) uniform uint uChunkTiles;  // tiles per workgroup (chunk length / TILE)
 layout(location = 2) uniform uint uShift;       // bit of PRED_BIT_CLEAR, or lowest bit of the radix digit
 layout(location = 3) uniform uint uNumGroups;   // P
-layout(location = 4) uniform uint uMode;        // KERNEL_SCAN: bit 0 inclusive, bit 1 add partials[g], bit 2 write total, bit 3 start from the carry, bit 4 sum the starts (also KERNEL_SPLIT)
+layout(location = 4) uniform uint uMode;        // KERNEL_SCAN: bit 0 inclusive, bit 1 add partials[g], bit 2 write total, bit 3 start from the carry, bit 4 sum the starts, bit 5 from the chunk's end (bits 2-5 also KERNEL_SPLIT)
 layout(location = 5) uniform uint uTotalIndex;  // where the grand total / valid count lives in partials[]
 layout(location = 6) uniform uint uDigitBits;   // radix: bits of this pass's digit (1..8)
 layout(location = 7) uniform uint uCarryIndex;  // MODE_CARRY: where the total of the slices before lives in partials[]
@@ -138,6 +138,10 @@ const uint MODE_CARRY = 8u;  // start from partials[uCarryIndex]: the total of t
 // Step 2 folded into step 3: chunk g's start is the sum of the chunk counts partials[0..g), which its
 // own workgroup adds up (chunkStartFromCounts), so one dispatch and one barrier fewer per slice.
 const uint MODE_SUM_BASE = 16u;
+// With MODE_SUM_BASE: step 3 walks its chunk from the last tile back to the first, from the chunk's
+// end (its start plus its count, partials[g]). Step 1 read the chunk forwards, so the tiles it read last,
+// the ones still in L2, are the first that step 3 reads again.
+const uint MODE_FROM_END = 32u;
 
 // ---------------------------------------------------------------------------------------------------
 // Workgroup-wide exclusive scan of one uint per thread. Subgroup arithmetic where the context has
@@ -699,8 +703,9 @@ void main() {
 // Tiles are striped: a thread writes back the uvec4s it read, so stores are as coalesced as the loads.
 // (A blocked layout, each thread on ITEMS consecutive words, needed the tile staged in shared memory:
 // its stores, 16 words apart from the neighbour's, ran at two thirds of a copy's bandwidth on an H100.)
-// Scans tile `tile` from `running` and returns its total. Must be reached by the whole workgroup.
-uint scanTile(uint tile, uint running, bool inclusive) {
+// Scans tile `tile` from `running` (with fromEnd: up to `running`, its end) and returns its total. Must
+// be reached by the whole workgroup.
+uint scanTile(uint tile, uint running, bool inclusive, bool fromEnd) {
     uint t = gl_LocalInvocationID.x;
     uint first = tile * TILE;
     uvec4 x[ROWS];
@@ -708,7 +713,7 @@ uint scanTile(uint tile, uint running, bool inclusive) {
     uint c[ROWS], off[ROWS], rowStart[ROWS];
     for (uint j = 0u; j < ROWS; ++j) c[j] = x[j].x + x[j].y + x[j].z + x[j].w;
     uint tileTotal = stripedOffsets(c, off, rowStart);
-    uint base = tileStart(tile, tileTotal, running);
+    uint base = fromEnd ? running - tileTotal : tileStart(tile, tileTotal, running);
     bool full = first + uint(TILE) <= uN;
     for (uint j = 0u; j < ROWS; ++j) {
         uvec4 v = x[j];
@@ -727,7 +732,7 @@ uint scanTile(uint tile, uint running, bool inclusive) {
 }
 
 #if SINGLE_PASS && SLICE_UNITS > 0
-uint writeTile(uint tile, uint start) { return scanTile(tile, start, (uMode & MODE_INCLUSIVE) != 0u); }
+uint writeTile(uint tile, uint start) { return scanTile(tile, start, (uMode & MODE_INCLUSIVE) != 0u, false); }
 #endif
 
 void main() {
@@ -746,11 +751,17 @@ void main() {
     for (uint unit = takeTile(); unit < numUnits(); unit = takeTile()) {
         uint ta = unit * uint(LB_TILES), tb = min(ta + uint(LB_TILES), numTiles());
         running = unitStart(unit, unitTotal(ta, tb));
-        for (uint tile = ta; tile < tb; ++tile) running += scanTile(tile, running, inclusive);
+        for (uint tile = ta; tile < tb; ++tile) running += scanTile(tile, running, inclusive, false);
     }
 #else
-    for (uint tile = FIRST_TILE(t0); tile < END_TILE(t1); tile = NEXT_TILE(tile))
-        running += scanTile(tile, running, inclusive);
+    if ((uMode & MODE_FROM_END) != 0u) {
+        uint end = running + partials[g];
+        running = end;
+        for (uint tile = t1; tile > t0; --tile) end -= scanTile(tile - 1u, end, inclusive, true);
+    } else {
+        for (uint tile = FIRST_TILE(t0); tile < END_TILE(t1); tile = NEXT_TILE(tile))
+            running += scanTile(tile, running, inclusive, false);
+    }
 #endif
     if ((uMode & MODE_WRITE_TOTAL) != 0u && g == uNumGroups - 1u && gl_LocalInvocationID.x == 0u)
         partials[uTotalIndex] = running;
@@ -768,10 +779,10 @@ void main() {
 #endif
 shared uint sRowK[4 * WG];
 
-// Compacts tile `tile` to the output from `validBefore` and returns its count of kept elements. Row j's
-// kept elements are consecutive in the output, from start + rowStart[j]. Must be reached by the whole
-// workgroup.
-uint compactTile(uint tile, uint validBefore) {
+// Compacts tile `tile` to the output from `validBefore` (with fromEnd: up to it) and returns its count
+// of kept elements. Row j's kept elements are consecutive in the output, from start + rowStart[j]. Must
+// be reached by the whole workgroup.
+uint compactTile(uint tile, uint validBefore, bool fromEnd) {
     uint t = gl_LocalInvocationID.x;
     uint first = tile * TILE;
     uvec4 x[ROWS], keep[ROWS];
@@ -786,7 +797,7 @@ uint compactTile(uint tile, uint validBefore) {
     uint c[ROWS], off[ROWS], rowStart[ROWS];
     for (uint j = 0u; j < ROWS; ++j) c[j] = keep[j].x + keep[j].y + keep[j].z + keep[j].w;
     uint tileValid = stripedOffsets(c, off, rowStart);
-    uint start = tileStart(tile, tileValid, validBefore);
+    uint start = fromEnd ? validBefore - tileValid : tileStart(tile, tileValid, validBefore);
     // Row by row, the kept elements go out through shared memory, consecutive threads on consecutive
     // words.
     for (uint j = 0u; j < ROWS; ++j) {
@@ -806,7 +817,7 @@ uint compactTile(uint tile, uint validBefore) {
     return tileValid;
 }
 #if SINGLE_PASS && SLICE_UNITS > 0
-uint writeTile(uint tile, uint start) { return compactTile(tile, start); }
+uint writeTile(uint tile, uint start) { return compactTile(tile, start, false); }
 #endif
 #else
 shared uint sStageK[TILE];
@@ -836,11 +847,17 @@ void main() {
     for (uint unit = takeTile(); unit < numUnits(); unit = takeTile()) {
         uint ta = unit * uint(LB_TILES), tb = min(ta + uint(LB_TILES), numTiles());
         validBefore = unitStart(unit, unitTotal(ta, tb));
-        for (uint tile = ta; tile < tb; ++tile) validBefore += compactTile(tile, validBefore);
+        for (uint tile = ta; tile < tb; ++tile) validBefore += compactTile(tile, validBefore, false);
     }
 #else
-    for (uint tile = FIRST_TILE(t0); tile < END_TILE(t1); tile = NEXT_TILE(tile))
-        validBefore += compactTile(tile, validBefore);
+    if ((uMode & MODE_FROM_END) != 0u) {
+        uint end = validBefore + partials[g];
+        validBefore = end;
+        for (uint tile = t1; tile > t0; --tile) end -= compactTile(tile - 1u, end, true);
+    } else {
+        for (uint tile = FIRST_TILE(t0); tile < END_TILE(t1); tile = NEXT_TILE(tile))
+            validBefore += compactTile(tile, validBefore, false);
+    }
 #endif
 #else
     // The 2-way split (SPLIT_WRITE_INVALID): the invalid elements go after all the valid ones.
