@@ -144,6 +144,10 @@ std::unique_ptr<GpuPrimitives> GpuPrimitives::create(std::string& error, const P
     }
     p->radixBits_ = options.radixBitsPerPass;
     p->foldChunkScan_ = options.foldChunkScan;
+    if (options.foldFromChunkEnd && !options.foldChunkScan) {
+        error = "GpuPrimitives: foldFromChunkEnd needs foldChunkScan (the chunk's end comes from its count)";
+        return nullptr;
+    }
     p->foldFromChunkEnd_ = options.foldFromChunkEnd;
     p->singlePass_ = options.singlePass;
     if (options.singlePassUnitTiles < 1 || options.singlePassUnitTiles > 64) {

@@ -430,6 +430,13 @@ TEST(PrimitivesOptionsCheck, RefusesSlicesOutOfRange) {
     }
 }
 
+TEST(PrimitivesOptionsCheck, RefusesFromChunkEndWithoutTheFold) {
+    PrimitivesOptions options;
+    options.foldChunkScan = false;
+    options.foldFromChunkEnd = true;
+    expectRefused(options, "foldFromChunkEnd needs foldChunkScan");
+}
+
 // The benchmarks' per-kernel times: every dispatch of a sort, by kernel, and nothing left after a take.
 TEST(PrimitivesPassTimes, NameEachKernelOfASort) {
     ASSERT_NE(context(), nullptr);
