@@ -754,7 +754,8 @@ void main() {
         for (uint tile = ta; tile < tb; ++tile) running += scanTile(tile, running, inclusive, false);
     }
 #else
-    if ((uMode & MODE_FROM_END) != 0u) {
+    // (Steps only: in the single pass, tiles start from their look-back.)
+    if (SINGLE_PASS == 0 && (uMode & MODE_FROM_END) != 0u) {
         uint end = running + partials[g];
         running = end;
         for (uint tile = t1; tile > t0; --tile) end -= scanTile(tile - 1u, end, inclusive, true);
@@ -850,7 +851,8 @@ void main() {
         for (uint tile = ta; tile < tb; ++tile) validBefore += compactTile(tile, validBefore, false);
     }
 #else
-    if ((uMode & MODE_FROM_END) != 0u) {
+    // (Steps only: in the single pass, tiles start from their look-back.)
+    if (SINGLE_PASS == 0 && (uMode & MODE_FROM_END) != 0u) {
         uint end = validBefore + partials[g];
         validBefore = end;
         for (uint tile = t1; tile > t0; --tile) end -= compactTile(tile - 1u, end, true);
