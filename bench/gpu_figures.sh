@@ -61,6 +61,19 @@ summary() {
         else printf "primitives %-15s 2^%s: %s ms, CUB %s ms = %.2fx   target <= %.2fx %s\n", op, top, g, c, g / c, tgt[op], (g / c <= tgt[op] ? "met" : "MISSED") } }
   ' "$out/primitives.txt" "$([ -f "$out/cub.txt" ] && echo "$out/cub.txt" || echo /dev/null)" \
     "$([ -f "$out/primitives_top.txt" ] && echo "$out/primitives_top.txt" || echo /dev/null)" 2>/dev/null
+  # Step 3 from each chunk's end beside the default, both at the largest size alone.
+  awk -v top="${logs[1]}" '
+    function row(line,   i, n, f, op) { n = split(line, f, " "); for (i = 1; i <= n; ++i) if (f[i] ~ /^2\^/) break;
+      if (i > n || f[i] != "2^" top) return; op = f[1]; for (j = 2; j < i; ++j) op = op " " f[j]; ms[FILENAME, op] = f[i + 2] }
+    { row($0) }
+    END { split("compact 50%|exclusive scan", want, "|")
+      for (k = 1; k <= 2; ++k) { op = want[k]; d = ms[ARGV[1], op]; e = ms[ARGV[2], op]; c = ms[ARGV[3], op]
+        if (d == "" || e == "") continue
+        printf "primitives %-15s 2^%s, step 3 from each chunk'"'"'s end: %s ms against %s (%.3fx)", op, top, e, d, e / d
+        if (c != "") printf ", %.2fx CUB", e / c
+        printf "\n" } }
+  ' "$out/primitives_top.txt" "$out/primitives_top_from_end.txt" \
+    "$([ -f "$out/cub.txt" ] && echo "$out/cub.txt" || echo /dev/null)" 2>/dev/null
   # The streaming yardstick: Paper I's chunked order with consecutive threads on consecutive vectors (at
   # sizes with no more tiles than workgroups both orders are one tile a workgroup: the bench prints those
   # as interleaved).
@@ -155,6 +168,9 @@ step primitives_three_steps 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0
 # Scan and compaction at the largest size alone, in a fresh process: after the smaller sizes in the same
 # process their 2^28 rows took up to 3.4x as long in some runs on an H200 (README, "Striped tiles").
 step primitives_top 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[1]}" --max-log2 "${logs[1]}" --runs 9 --ops compact,scan --gpu-input
+# The same with step 3 walking each chunk from its end, so that it first re-reads what L2 still holds
+# (README, "Step 3 from each chunk's end"), in its own fresh process, beside the default.
+step primitives_top_from_end 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[1]}" --max-log2 "${logs[1]}" --runs 9 --ops compact,scan --gpu-input --from-end
 # Scan and compaction in one pass with decoupled look-back, beside them.
 step primitives_single_pass 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5 --ops compact,scan --gpu-input --single-pass
 # The radix sort's two rankings (the multi-split is the default where subgroups carry it) and the time of
