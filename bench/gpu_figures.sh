@@ -45,15 +45,18 @@ else
 fi
 
 # ---- summary: each figure beside its target ----
+# The primitives benches' rows ("op words 2^K elems ms ..."), at 2^top: ms[file, op] holds the time.
+primitiveRows='
+  function row(line,   i, j, n, f, op) { n = split(line, f, " "); for (i = 1; i <= n; ++i) if (f[i] ~ /^2\^/) break;
+    if (i > n || f[i] != "2^" top) return; op = f[1]; for (j = 2; j < i; ++j) op = op " " f[j]; ms[FILENAME, op] = f[i + 2] }
+  { row($0) }
+'
 summary() {
   echo "device: $(head -1 "$out/device.txt"), $(nproc) cores"
   grep -h -m1 '^context:' "$out/primitives.txt" 2>/dev/null
   # Primitives at the largest size both ran: GL ms / CUB ms (scan and compaction from their run at that
   # size alone, where there is one).
-  awk -v top="${logs[1]}" '
-    function row(line,   i, n, f, op) { n = split(line, f, " "); for (i = 1; i <= n; ++i) if (f[i] ~ /^2\^/) break;
-      if (i > n || f[i] != "2^" top) return ""; op = f[1]; for (j = 2; j < i; ++j) op = op " " f[j]; ms[FILENAME, op] = f[i + 2]; ops[op] = 1 }
-    { row($0) }
+  awk -v top="${logs[1]}" "$primitiveRows"'
     END { tgt["compact 50%"] = 1.25; tgt["exclusive scan"] = 1.25; tgt["sort keys u32"] = 2.0
       for (op in tgt) { g = ms[ARGV[3], op] != "" ? ms[ARGV[3], op] : ms[ARGV[1], op]; c = ms[ARGV[2], op]
         if (g == "") { printf "primitives %-15s 2^%s: not measured\n", op, top; continue }
@@ -62,10 +65,7 @@ summary() {
   ' "$out/primitives.txt" "$([ -f "$out/cub.txt" ] && echo "$out/cub.txt" || echo /dev/null)" \
     "$([ -f "$out/primitives_top.txt" ] && echo "$out/primitives_top.txt" || echo /dev/null)" 2>/dev/null
   # Step 3 from each chunk's end beside the default, both at the largest size alone.
-  awk -v top="${logs[1]}" '
-    function row(line,   i, n, f, op) { n = split(line, f, " "); for (i = 1; i <= n; ++i) if (f[i] ~ /^2\^/) break;
-      if (i > n || f[i] != "2^" top) return; op = f[1]; for (j = 2; j < i; ++j) op = op " " f[j]; ms[FILENAME, op] = f[i + 2] }
-    { row($0) }
+  awk -v top="${logs[1]}" "$primitiveRows"'
     END { split("compact 50%|exclusive scan", want, "|")
       for (k = 1; k <= 2; ++k) { op = want[k]; d = ms[ARGV[1], op]; e = ms[ARGV[2], op]; c = ms[ARGV[3], op]
         if (d == "" || e == "") continue
