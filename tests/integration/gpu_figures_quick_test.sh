@@ -16,6 +16,9 @@ expect() {
 expect '^primitives compact 50% +2\^17: [0-9.]+ ms'
 expect '^primitives exclusive scan +2\^17: [0-9.]+ ms'
 expect '^primitives sort keys u32 +2\^17: [0-9.]+ ms'
+for op in 'compact 50%' 'exclusive scan'; do
+  expect "^primitives $op +2\\^17, step 3 from each chunk's end: [0-9.]+ ms against [0-9.]+ \\([0-9.]+x\\)"
+done
 expect '^GL 4.5 clustered deferred, +1000 lights: BVH build \+ assignment [0-9.]+ ms, frame [0-9.]+ ms \(GPU\), [0-9.]+ lights per sample \(exact [0-9.]+\), memory [0-9.]+ MiB'
 for v in default --no-depth-prepass --half-gbuffer --compact-gbuffer; do
   expect "^GL 4.5 clustered deferred, 1000 lights, $v: G-buffer ([0-9.]+|-) ms, frame [0-9.]+ ms \\(GPU\\)"
