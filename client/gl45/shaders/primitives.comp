@@ -813,7 +813,9 @@ uint compactTile(uint tile, uint validBefore, bool fromEnd) {
         uint rowCount = (j + 1u < ROWS ? rowStart[j + 1u] : tileValid) - rowStart[j];
         uint dst = start + rowStart[j];
         for (uint q = t; q < rowCount; q += WG) outKeys[dst + q] = sRowK[q];
-        barrier();
+        // Row j + 1 is staged over row j's words, so their readers must be done first. After the last
+        // row the next tile's stripedOffsets passes a barrier before anything is staged again.
+        if (j + 1u < ROWS) barrier();
     }
     return tileValid;
 }
