@@ -53,6 +53,7 @@ struct Args {
     lw::gl45::PrimitivesOptions options;
     bool verify = false;
     bool passTimes = false;
+    bool spread = false;
     bool directUpload = false;
     // How the large buffers come to be (README: none of these moved the figures once the clocks were warm).
     bool reserveFirst = false;
@@ -127,6 +128,9 @@ Args parse(int argc, char** argv) {
     app.add_flag("--shared", a.options.forceSharedMemory, "shared-memory workgroup scans even where subgroup arithmetic exists");
     app.add_flag("--pass-times", a.passTimes,
                  "after each row, one more run with GL timestamps around every dispatch: milliseconds per kernel");
+    app.add_flag("--spread", a.spread,
+                 "after each row, the fastest, median and slowest of its timed runs: tells a row that was slow "
+                 "throughout from one that a few slow runs pulled up");
     app.add_flag("--verify", a.verify, "check every result against the CPU (slow for large inputs)");
     app.add_flag("--direct-upload", a.directUpload,
                  "upload inputs with glBufferSubData straight into the buffers the primitives read (default: into a "
@@ -351,6 +355,16 @@ int main(int argc, char** argv) {
         for (const auto& [kernel, ms] : prims->takePassTimes()) std::printf("  %s %.4f", kernel.c_str(), ms);
         std::printf("\n");
     };
+    // --spread: the row's runs, fastest to slowest, and how many came within 10 % of the fastest.
+    std::vector<double> samples;
+    std::vector<double>* samplesOut = args.spread ? &samples : nullptr;
+    auto printSpread = [&] {
+        if (!args.spread || samples.empty()) return;
+        const double fastest = samples.front();
+        const auto near = std::count_if(samples.begin(), samples.end(), [&](double x) { return x <= 1.1 * fastest; });
+        std::printf("  runs (ms): fastest %.4f, median %.4f, slowest %.4f; %d of %zu within 10 %% of the fastest\n",
+                    fastest, samples[samples.size() / 2], samples.back(), int(near), samples.size());
+    };
     int failures = 0;
     for (int step = 0; step <= maxLog2 - args.minLog2; ++step) {
         const int k = args.descending ? maxLog2 - step : args.minLog2 + step;
@@ -359,16 +373,18 @@ int main(int argc, char** argv) {
         if (wants(args, "copy")) {
             const double ms = lw::bench::medianGpuMs(args.runs, [] {}, [&] {
                 glCopyNamedBufferSubData(a.handle(), b.handle(), 0, 0, GLsizeiptr(n * 4));
-            });
+            }, samplesOut);
             row("copy", n, ms, 8.0 * double(n), 0);
+            printSpread();
         }
         if (wants(args, "compact")) {
             // 50 % kept: zero or a nonzero key, at random.
             const std::vector<uint32_t> host = makeInput(a, n, uint32_t(k), Input::Compact);
             const size_t kept = size_t(std::count_if(host.begin(), host.end(), [](uint32_t x) { return x != 0; }));
             auto op = [&] { prims->compact(a, b, n32, nullptr, count, 0); };
-            const double ms = lw::bench::medianGpuMs(args.runs, [] {}, op);
+            const double ms = lw::bench::medianGpuMs(args.runs, [] {}, op, samplesOut);
             row("compact 50%", n, ms, 4.0 * double(n + kept), prims->temporaryBytes(lw::gl45::GpuPrimitives::Op::Compact, n32));
+            printSpread();
             printPassTimes([] {}, op);
             if (args.verify) {
                 uint32_t m = 0;
@@ -388,8 +404,9 @@ int main(int argc, char** argv) {
         if (wants(args, "scan")) {
             const std::vector<uint32_t> host = makeInput(a, n, uint32_t(k), Input::Scan);
             auto op = [&] { prims->exclusiveScan(a, b, n32); };
-            const double ms = lw::bench::medianGpuMs(args.runs, [] {}, op);
+            const double ms = lw::bench::medianGpuMs(args.runs, [] {}, op, samplesOut);
             row("exclusive scan", n, ms, 8.0 * double(n), prims->temporaryBytes(lw::gl45::GpuPrimitives::Op::Scan, n32));
+            printSpread();
             printPassTimes([] {}, op);
             if (args.verify) {
                 std::vector<uint32_t> got(n);
@@ -418,11 +435,12 @@ int main(int argc, char** argv) {
                 else glCopyNamedBufferSubData(pristine.handle(), a.handle(), 0, 0, GLsizeiptr(n * 4));
             };
             auto op = [&] { prims->radixSort(a, kv ? &values : nullptr, n32, 32); };
-            const double ms = lw::bench::medianGpuMs(args.runs, setup, op);
+            const double ms = lw::bench::medianGpuMs(args.runs, setup, op, samplesOut);
             row(kv ? "sort k+v u32" : "sort keys u32", n, ms, (kv ? 64.0 : 32.0) * double(n),
                 prims->temporaryBytes(kv ? lw::gl45::GpuPrimitives::Op::RadixSortWithValues
                                          : lw::gl45::GpuPrimitives::Op::RadixSort,
                                       n32));
+            printSpread();
             printPassTimes(setup, op);
             if (args.verify) {
                 std::vector<uint32_t> got(n);

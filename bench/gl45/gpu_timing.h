@@ -20,9 +20,10 @@ constexpr double kWarmupMs = 200.0;
 // Median GPU milliseconds of `body` over `runs`, with `prepare` run (untimed) before each run, after
 // warm-up runs (the first also compiles programs and grows buffers) for kWarmupMs. llvmpipe answers
 // GL_TIME_ELAPSED with ~0: then the wall time (glFinish to glFinish) stands in; a real GPU's elapsed
-// time is never below 1 % of that wall time here.
+// time is never below 1 % of that wall time here. With `samples`, every timed run's milliseconds (the
+// same clock as the median), in ascending order.
 template <class Prepare, class Body>
-double medianGpuMs(int runs, Prepare prepare, Body body) {
+double medianGpuMs(int runs, Prepare prepare, Body body, std::vector<double>* samples = nullptr) {
     gl::Query query = gl::Query::create();
     const auto warmupStart = std::chrono::steady_clock::now();
     do {
@@ -49,7 +50,9 @@ double medianGpuMs(int runs, Prepare prepare, Body body) {
     std::sort(ms.begin(), ms.end());
     std::sort(wall.begin(), wall.end());
     const double gpu = ms[ms.size() / 2], cpu = wall[wall.size() / 2];
-    return gpu >= 0.01 * cpu ? gpu : cpu;
+    const bool useGpu = gpu >= 0.01 * cpu;
+    if (samples) *samples = useGpu ? ms : wall;
+    return useGpu ? gpu : cpu;
 }
 
 }  // namespace lw::bench
