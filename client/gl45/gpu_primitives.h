@@ -69,8 +69,9 @@ struct PrimitivesOptions {
     bool foldChunkScan = true;
     // With foldChunkScan, step 3 walks each chunk from its last tile back to its first, from the chunk's
     // end (its start plus its count), so that the tiles step 1 read last, still in L2, are read again
-    // first (primitives.comp, MODE_FROM_END). Same results, in the same places. Not yet timed on a GPU
-    // (README, "Step 3 from each chunk's end").
+    // first (primitives.comp, MODE_FROM_END). Same results, in the same places. Never slower where
+    // timed, but at 2^28 only 0.2-1 % faster (2-3 % at 2^26: README, "Step 3 from each chunk's end"),
+    // so off.
     bool foldFromChunkEnd = false;
     // Scan and compaction in one dispatch that reads the input once: tiles are taken in order and each
     // finds its start by decoupled look-back at the totals its predecessors published, in O(P) words
