@@ -161,10 +161,10 @@ if command -v nvcc >/dev/null; then
   nvcc -O3 -std=c++17 -arch="${CUDA_ARCH:-native}" -o "$out/cub_primitives_bench" "$here/gl45/cub/cub_primitives_bench.cu" > "$out/nvcc.txt" 2>&1 &
   nvccPid=$!
 fi
-step primitives 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5
+step primitives 120 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5
 # Paper I's three steps as written, beside the default that folds step 2 into step 3, inputs written on
 # the GPU (no upload between rows).
-step primitives_three_steps 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5 --ops compact,scan,sort --gpu-input --three-steps
+step primitives_three_steps 90 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5 --ops compact,scan,sort --gpu-input --three-steps
 # Scan and compaction at the largest size alone, in a fresh process: after the smaller sizes in the same
 # process their 2^28 rows took up to 3.4x as long in some runs on an H200 (README, "Striped tiles").
 step primitives_top 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[1]}" --max-log2 "${logs[1]}" --runs 9 --ops compact,scan --gpu-input
@@ -172,7 +172,7 @@ step primitives_top 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[1]}" --ma
 # (README, "Step 3 from each chunk's end"), in its own fresh process, beside the default.
 step primitives_top_from_end 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[1]}" --max-log2 "${logs[1]}" --runs 9 --ops compact,scan --gpu-input --from-end
 # Scan and compaction in one pass with decoupled look-back, beside them.
-step primitives_single_pass 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5 --ops compact,scan --gpu-input --single-pass
+step primitives_single_pass 90 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5 --ops compact,scan --gpu-input --single-pass
 # The radix sort's two rankings (the multi-split is the default where subgroups carry it) and the time of
 # each kernel of it.
 step primitives_sort_rankings 90 bash -c '"$0" "$@" --ranking multi-split && "$0" "$@" --ranking rounds' \

@@ -184,7 +184,7 @@ int main(int argc, char** argv) {
 
     auto timeMs = [&](auto body) { return lw::bench::medianGpuMs(runs, [] {}, body); };
 
-    std::printf("runs: median of %d after 1 warm-up; tile %u elements; GB/s counts bytes read (+ written)\n\n", runs, kTile);
+    std::printf("runs: median of %d after a warm-up until their times settle; tile %u elements; GB/s counts bytes read (+ written)\n\n", runs, kTile);
     std::printf("%-8s %-5s %-12s %-8s %-5s %7s %10s %9s\n", "storage", "N", "order", "lanes", "op", "P", "ms", "GB/s");
     for (int k = minLog2; k <= maxLog2; ++k) {
         const size_t n = size_t(1) << k;

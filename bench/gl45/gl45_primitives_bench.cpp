@@ -270,7 +270,7 @@ int main(int argc, char** argv) {
                 --maxLog2;
         }
     }
-    std::printf("runs: median of %d after 1 warm-up; N = 2^%d .. 2^%d\n\n", args.runs, args.minLog2, maxLog2);
+    std::printf("runs: median of %d after a warm-up until their times settle (bench/gl45/gpu_timing.h); N = 2^%d .. 2^%d\n\n", args.runs, args.minLog2, maxLog2);
     gMemoryInfo = ctx->hasExtension("GL_NVX_gpu_memory_info");
     std::printf("%-14s %-5s %11s %10s %9s %9s %14s", "op", "N", "elements", "ms", "Gelem/s", "GB/s", "temp bytes");
     if (gMemoryInfo) std::printf(" %10s %9s %11s", "free MiB", "evictions", "evicted MiB");
