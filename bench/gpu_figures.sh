@@ -166,7 +166,8 @@ step primitives 120 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-l
 # the GPU (no upload between rows).
 step primitives_three_steps 90 "$bin/gl45_primitives_bench" --min-log2 "${logs[0]}" --max-log2 "${logs[1]}" --runs 5 --ops compact,scan,sort --gpu-input --three-steps
 # Scan and compaction at the largest size alone, in a fresh process: after the smaller sizes in the same
-# process their 2^28 rows took up to 3.4x as long in some runs on an H200 (README, "Striped tiles").
+# process their 2^28 rows took up to 3.4x as long in some runs on an H200 (README, "Striped tiles"); a
+# slow start of the process, which the settling warm-up covers (README, "Rows that jump at 2^28").
 step primitives_top 60 "$bin/gl45_primitives_bench" --min-log2 "${logs[1]}" --max-log2 "${logs[1]}" --runs 9 --ops compact,scan --gpu-input
 # The same with step 3 walking each chunk from its end, so that it first re-reads what L2 still holds
 # (README, "Step 3 from each chunk's end"), in its own fresh process, beside the default.

@@ -1,9 +1,10 @@
 #pragma once
 // The timing both GL 4.5 benchmarks share (gl45_primitives_bench, gl45_bandwidth_bench): median GPU
 // milliseconds from GL_TIME_ELAPSED queries, each run bracketed by glFinish, after a warm-up that keeps the
-// GPU busy long enough for its clocks to rise.
+// GPU busy long enough for its clocks to rise and its times to settle.
 #include <algorithm>
 #include <chrono>
+#include <limits>
 #include <utility>
 #include <vector>
 
@@ -53,12 +54,12 @@ double medianGpuMs(int runs, Prepare prepare, Body body, std::vector<double>* sa
     auto msSince = [](Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); };
     const auto warmupStart = Clock::now();
     auto lastFaster = warmupStart;
-    double best = 0.0;
-    for (bool first = true;; first = false) {
+    double best = std::numeric_limits<double>::infinity();
+    for (;;) {
         const auto [gpu, cpu] = timedRun(query, prepare, body);
         const bool timerAnswers = gpu >= 0.01 * cpu;
-        if (first || gpu < 0.95 * best) lastFaster = Clock::now();
-        best = first ? gpu : std::min(best, gpu);
+        if (gpu < 0.95 * best) lastFaster = Clock::now();
+        best = std::min(best, gpu);
         const double elapsed = msSince(warmupStart);
         if (elapsed >= kWarmupCapMs || (elapsed >= kWarmupMs && (!timerAnswers || msSince(lastFaster) >= kSettleMs)))
             break;
